@@ -1,0 +1,126 @@
+//! `lfd bench`: the performance figures of the README, measured side by side in one run.
+
+use std::time::Instant;
+
+use anyhow::Result;
+use lfd_registration::rpm::register_screening;
+use lfd_registration::synthetic::rope_pair;
+use lfd_registration::{Candidate, Cloud, RankParams, RpmParams, rank, register};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+/// Arguments of `lfd bench`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    pub what: What,
+}
+
+/// What to measure.
+#[derive(Debug, clap::Subcommand)]
+pub enum What {
+    /// Registration: exact pairs, screening throughput and ranking, on synthetic ropes.
+    Registration(RegistrationArgs),
+}
+
+/// Arguments of `lfd bench registration`.
+#[derive(Debug, clap::Args)]
+pub struct RegistrationArgs {
+    /// Points per cloud.
+    #[arg(long, default_value_t = 150, value_parser = clap::value_parser!(u32).range(4..=20_000))]
+    pub points: u32,
+    /// Source/target pairs (and sources of the ranking).
+    #[arg(long, default_value_t = 300, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    pub pairs: u32,
+    /// Annealing iterations of the exact registration.
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub iterations: u32,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `lfd bench`.
+pub fn run(args: &Args) -> Result<()> {
+    match &args.what {
+        What::Registration(a) => registration(a),
+    }
+}
+
+fn registration(args: &RegistrationArgs) -> Result<()> {
+    let n = args.points as usize;
+    let pairs = args.pairs as usize;
+    let threads = rayon::current_num_threads();
+    let clouds: Vec<(Cloud, Cloud)> = (0..pairs as u64)
+        .into_par_iter()
+        .map(|seed| {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let (x, y, _) = rope_pair(&mut rng, n);
+            Ok((Cloud::new(&x, None, "source")?, Cloud::new(&y, None, "target")?))
+        })
+        .collect::<Result<_>>()?;
+
+    // Exact registration, one pair at a time on one thread.
+    let exact = RpmParams { iterations: args.iterations as usize, ..RpmParams::default() };
+    let exact_pairs = pairs.min(30);
+    let mut times = Vec::with_capacity(exact_pairs);
+    for (x, y) in &clouds[..exact_pairs] {
+        let t = Instant::now();
+        register(x, y, &exact)?;
+        times.push(t.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    let exact_ms = times[times.len() / 2] * 1e3;
+
+    // Screening pass: factorisations per cloud, then 10-iteration fits on all threads.
+    let params = RankParams::default();
+    let t = Instant::now();
+    let candidates: Vec<(Candidate, Candidate)> = clouds
+        .par_iter()
+        .map(|(x, y)| Ok((Candidate::new(x.clone(), &params)?, Candidate::new(y.clone(), &params)?)))
+        .collect::<Result<_>>()?;
+    let prepare_ms_per_cloud = t.elapsed().as_secs_f64() * 1e3 / (2 * pairs) as f64 * threads as f64;
+    let screening = params.screening();
+    let t = Instant::now();
+    candidates
+        .par_iter()
+        .map(|(x, y)| register_screening(x.cloud(), x.screening(), y.cloud(), y.screening(), &screening))
+        .collect::<Result<Vec<_>, _>>()?;
+    let fits_per_s = pairs as f64 / t.elapsed().as_secs_f64();
+
+    // Ranking: one target against every source, from clouds to the ranking.
+    let t = Instant::now();
+    let target = Candidate::new(clouds[0].1.clone(), &params)?;
+    let sources: Vec<Candidate> =
+        clouds.par_iter().map(|(x, _)| Candidate::new(x.clone(), &params)).collect::<Result<_, _>>()?;
+    rank(&target, &sources, &params)?;
+    let rank_s = t.elapsed().as_secs_f64();
+
+    if args.json {
+        let summary = serde_json::json!({
+            "points": n,
+            "pairs": pairs,
+            "threads": threads,
+            "exact_iterations": args.iterations,
+            "exact_ms_per_pair": exact_ms,
+            "screening_fits_per_s": fits_per_s,
+            "screening_prepare_ms_per_cloud": prepare_ms_per_cloud,
+            "rank_seconds": rank_s,
+        });
+        println!("{summary}");
+    } else {
+        println!("points {n}, pairs {pairs}, threads {threads}");
+        println!(
+            "exact bidirectional registration, {} iterations: {exact_ms:.2} ms per pair (median of {exact_pairs}, one thread)",
+            args.iterations
+        );
+        println!("screening pass, 10 iterations: {fits_per_s:.0} bidirectional fits/s on {threads} threads");
+        println!("screening factorisations: {prepare_ms_per_cloud:.2} ms per cloud (one thread)");
+        println!(
+            "rank 1 target against {pairs} sources (prepare + screen + exact top {}): {rank_s:.3} s",
+            params.top_k
+        );
+    }
+    Ok(())
+}

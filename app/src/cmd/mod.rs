@@ -1,0 +1,7 @@
+//! One module per subcommand.
+
+pub mod bench;
+pub mod fit;
+pub mod rank;
+pub mod register;
+pub mod warp;

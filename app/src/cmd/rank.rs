@@ -1,0 +1,104 @@
+//! `lfd rank`: demo selection by registration cost (paper section VI).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use lfd_registration::{Candidate, RankParams, rank};
+use rayon::prelude::*;
+
+use crate::cloud_io::load;
+use crate::rpm_args::{PriorArg, RpmArgs};
+
+/// Arguments of `lfd rank`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The test scene (PLY).
+    pub target: PathBuf,
+    /// Candidate demonstration scenes (PLY).
+    #[arg(required = true)]
+    pub sources: Vec<PathBuf>,
+    /// Show the best K sources (all with --json).
+    #[arg(long, default_value_t = 10)]
+    pub top: usize,
+    /// Register the best K of the screening pass exactly and rank them by the exact cost.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..))]
+    pub exact: u32,
+    /// Annealing iterations of the screening pass.
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub screening_iterations: u32,
+    #[command(flatten)]
+    pub rpm: RpmArgs,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `lfd rank`.
+pub fn run(args: &Args) -> Result<()> {
+    let start = Instant::now();
+    let params = RankParams {
+        exact: args.rpm.params(),
+        screening_iterations: args.screening_iterations as usize,
+        top_k: args.exact as usize,
+        ..RankParams::default()
+    };
+    let use_labels = args.rpm.prior != PriorArg::None;
+    let prepare = |path: &PathBuf, what: &'static str| -> Result<Candidate> {
+        let loaded = load(path, what, use_labels)?;
+        Candidate::new(loaded.cloud, &params).with_context(|| format!("{what} {}", path.display()))
+    };
+    let target = prepare(&args.target, "target")?;
+    let sources = args.sources.par_iter().map(|p| prepare(p, "source")).collect::<Result<Vec<_>>>()?;
+    let prepared = start.elapsed().as_secs_f64();
+    let ranking = rank(&target, &sources, &params).map_err(|e| match e {
+        lfd_registration::RegistrationError::InSource { index, error } => {
+            anyhow::anyhow!("source {}: {error}", args.sources[index].display())
+        }
+        other => other.into(),
+    })?;
+    let seconds = start.elapsed().as_secs_f64();
+    if args.json {
+        let entries: Vec<_> = ranking
+            .entries
+            .iter()
+            .enumerate()
+            .map(|(k, e)| {
+                serde_json::json!({
+                    "rank": k + 1,
+                    "source": args.sources[e.source],
+                    "cost": e.cost,
+                    "bending_forward": e.bending_forward,
+                    "bending_backward": e.bending_backward,
+                    "appearance": e.appearance,
+                    "exact": e.exact,
+                })
+            })
+            .collect();
+        let summary = serde_json::json!({
+            "target": args.target,
+            "sources": args.sources.len(),
+            "ranking": entries,
+            "seconds": seconds,
+            "seconds_loading": prepared,
+        });
+        println!("{summary}");
+    } else {
+        println!("rank  cost        bend f      bend g      appear.   pass      source");
+        for (k, e) in ranking.entries.iter().take(args.top).enumerate() {
+            let opt = |v: Option<f64>| v.map_or_else(|| "-".to_owned(), |v| format!("{v:.6}"));
+            println!(
+                "{:>4}  {:<10.6}  {:<10.6}  {:<10}  {:<8}  {:<8}  {}",
+                k + 1,
+                e.cost,
+                e.bending_forward,
+                opt(e.bending_backward),
+                opt(e.appearance),
+                if e.exact { "exact" } else { "screened" },
+                args.sources[e.source].display()
+            );
+        }
+        println!("{} sources ranked in {:.3} s ({:.3} s loading and preparing)", sources.len(), seconds, prepared);
+    }
+    Ok(())
+}

@@ -1,0 +1,67 @@
+//! `lfd`: learning from demonstration on deformable objects.
+//!
+//! This binary is glue: the algorithms live in the library crates. Only `main` maps
+//! outcomes to exit codes: 0 success, 1 bad data, 2 bad usage.
+
+mod cli_error;
+mod cloud_io;
+mod cmd;
+mod output;
+mod ply;
+mod rpm_args;
+mod warpfile;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use crate::cli_error::UsageError;
+
+/// Learning from demonstration on deformable objects: non-rigid registration with
+/// appearance priors, demo ranking and trajectory warping.
+#[derive(Debug, Parser)]
+#[command(name = "lfd", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Fit a thin-plate spline to known correspondences (point i of SOURCE -> point i of TARGET).
+    Fit(cmd::fit::Args),
+    /// Register SOURCE to TARGET with TPS-RPM (with the appearance prior when both carry labels).
+    Register(cmd::register::Args),
+    /// Apply a saved warp to a point cloud or to a list of poses.
+    Warp(cmd::warp::Args),
+    /// Rank SOURCE clouds by how well they register to TARGET.
+    Rank(cmd::rank::Args),
+    /// Measure performance.
+    Bench(cmd::bench::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // --help and --version print to stdout and succeed; real usage errors exit 2.
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        Command::Fit(args) => cmd::fit::run(&args),
+        Command::Register(args) => cmd::register::run(&args),
+        Command::Warp(args) => cmd::warp::run(&args),
+        Command::Rank(args) => cmd::rank::run(&args),
+        Command::Bench(args) => cmd::bench::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(if e.downcast_ref::<UsageError>().is_some() { 2 } else { 1 })
+        }
+    }
+}

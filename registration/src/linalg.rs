@@ -1,0 +1,210 @@
+//! Dense linear-algebra building blocks over faer, all sequential: parallelism in this
+//! crate lives one level up, across point-set pairs.
+
+use faer::linalg::cholesky::llt;
+use faer::{Accum, Mat, MatMut, MatRef, Par};
+use nalgebra::DMatrix;
+
+use crate::real::dot;
+
+/// In-place Cholesky factorisation `A = L L^T` of a symmetric positive definite matrix;
+/// on success the lower triangle holds `L`. On failure returns the index of the first
+/// non-positive pivot.
+pub fn cholesky_in_place(a: &mut Mat<f64>) -> Result<(), usize> {
+    let n = a.nrows();
+    let mut buf =
+        dyn_stack::MemBuffer::new(llt::factor::cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default()));
+    let stack = dyn_stack::MemStack::new(&mut buf);
+    llt::factor::cholesky_in_place(a.as_mut(), Default::default(), Par::Seq, stack, Default::default())
+        .map(|_| ())
+        .map_err(|e| match e {
+            llt::factor::LltError::NonPositivePivot { index } => index,
+        })
+}
+
+/// Solves `L L^T X = B` in place, `l` from [`cholesky_in_place`].
+pub fn cholesky_solve_in_place<T: faer::traits::ComplexField>(l: MatRef<'_, T>, rhs: MatMut<'_, T>) {
+    let mut buf = dyn_stack::MemBuffer::new(llt::solve::solve_in_place_scratch::<T>(l.nrows(), rhs.ncols(), Par::Seq));
+    let stack = dyn_stack::MemStack::new(&mut buf);
+    llt::solve::solve_in_place(l, rhs, Par::Seq, stack);
+}
+
+/// `dst = lhs * rhs` (or `dst += lhs * rhs` with `accumulate`), times `alpha`.
+pub fn matmul(dst: MatMut<'_, f64>, lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>, alpha: f64, accumulate: bool) {
+    let accum = if accumulate { Accum::Add } else { Accum::Replace };
+    faer::linalg::matmul::matmul(dst, accum, lhs, rhs, alpha, Par::Seq);
+}
+
+/// An orthogonal `Q = H_0 H_1 ... H_{r-1}` (N×N) stored as `r` Householder reflectors
+/// `H_k = I - tau_k v_k v_k^T`, `v_k` zero above row `k`.
+#[derive(Debug, Clone)]
+pub struct Householder {
+    vectors: Mat<f64>,
+    taus: Vec<f64>,
+    /// Upper triangular `T` of the compact form `Q = I - V T V^T`.
+    t: Mat<f64>,
+}
+
+/// Result of the column-pivoted QR of a tall matrix with few columns.
+pub struct PivotedQr {
+    /// `Q`, of which the first `rank` columns span the columns of the input.
+    pub q: Householder,
+    /// Numerical rank.
+    pub rank: usize,
+}
+
+impl Householder {
+    /// Column-pivoted Householder QR of `a` (N×c, c small); columns whose remaining norm
+    /// falls below `rel_tol` times the largest column norm count as dependent.
+    pub fn pivoted_qr(a: MatRef<'_, f64>, rel_tol: f64) -> PivotedQr {
+        let (n, c) = (a.nrows(), a.ncols());
+        let mut work = a.to_owned();
+        let mut vectors = Mat::<f64>::zeros(n, c.min(n));
+        let mut taus = Vec::new();
+        let col_norm =
+            |w: &Mat<f64>, k: usize, j: usize| -> f64 { (k..n).map(|i| w[(i, j)] * w[(i, j)]).sum::<f64>().sqrt() };
+        let first = (0..c).map(|j| col_norm(&work, 0, j)).fold(0.0, f64::max);
+        for k in 0..c.min(n) {
+            let (best, norm) = (k..c)
+                .map(|j| (j, col_norm(&work, k, j)))
+                .fold((k, -1.0), |acc, cur| if cur.1 > acc.1 { cur } else { acc });
+            if norm <= rel_tol * first || norm == 0.0 {
+                break;
+            }
+            for i in 0..n {
+                let t = work[(i, k)];
+                work[(i, k)] = work[(i, best)];
+                work[(i, best)] = t;
+            }
+            let x0 = work[(k, k)];
+            let alpha = if x0 >= 0.0 { -norm } else { norm };
+            for i in k..n {
+                vectors[(i, k)] = work[(i, k)];
+            }
+            vectors[(k, k)] -= alpha;
+            let vtv: f64 = (k..n).map(|i| vectors[(i, k)] * vectors[(i, k)]).sum();
+            let tau = 2.0 / vtv;
+            taus.push(tau);
+            for j in k..c {
+                let s: f64 = tau * (k..n).map(|i| vectors[(i, k)] * work[(i, j)]).sum::<f64>();
+                for i in k..n {
+                    work[(i, j)] -= s * vectors[(i, k)];
+                }
+            }
+        }
+        let rank = taus.len();
+        let vectors = vectors.subcols(0, rank).to_owned();
+        // T_kk = tau_k, T[..k, k] = -tau_k T[..k, ..k] V[:, ..k]^T v_k (LAPACK's larft).
+        let mut t = Mat::<f64>::zeros(rank, rank);
+        for k in 0..rank {
+            t[(k, k)] = taus[k];
+            let vtv: Vec<f64> = (0..k).map(|l| dot(vectors.col_as_slice(l), vectors.col_as_slice(k))).collect();
+            for i in 0..k {
+                t[(i, k)] = -taus[k] * (i..k).map(|l| t[(i, l)] * vtv[l]).sum::<f64>();
+            }
+        }
+        PivotedQr { q: Self { vectors, taus, t }, rank }
+    }
+
+    fn reflect(&self, k: usize, col: &mut [f64]) {
+        let v = self.vectors.col_as_slice(k);
+        let s = self.taus[k] * dot(&v[k..], &col[k..]);
+        for (c, vi) in col[k..].iter_mut().zip(&v[k..]) {
+            *c -= s * vi;
+        }
+    }
+
+    /// `B <- Q^T B`.
+    pub fn apply_qt(&self, b: &mut Mat<f64>) {
+        for k in 0..self.taus.len() {
+            for j in 0..b.ncols() {
+                self.reflect(k, b.col_as_slice_mut(j));
+            }
+        }
+    }
+
+    /// `B <- Q B`.
+    pub fn apply_q(&self, b: &mut Mat<f64>) {
+        for k in (0..self.taus.len()).rev() {
+            for j in 0..b.ncols() {
+                self.reflect(k, b.col_as_slice_mut(j));
+            }
+        }
+    }
+
+    /// `A <- Q^T A Q` for a symmetric `A`, by the rank-2 update
+    /// `H A H = A - v u^T - u v^T`, `u = tau A v - tau^2 (v^T A v) v / 2`, per reflector.
+    pub fn sandwich(&self, a: &mut Mat<f64>) {
+        let n = a.nrows();
+        let mut u = vec![0.0; n];
+        for k in 0..self.taus.len() {
+            let v = self.vectors.col_as_slice(k);
+            let tau = self.taus[k];
+            for (i, ui) in u.iter_mut().enumerate() {
+                // A is symmetric: read column i (contiguous) instead of row i.
+                *ui = tau * dot(&a.col_as_slice(i)[k..], &v[k..]);
+            }
+            let vav = dot(&v[k..], &u[k..]);
+            for l in k..n {
+                u[l] -= 0.5 * tau * vav * v[l];
+            }
+            // v is stored with zeros above row k, so the update runs over whole columns.
+            for j in 0..n {
+                let (vj, uj) = (v[j], u[j]);
+                let col = a.col_as_slice_mut(j);
+                for ((aij, &ui), &vi) in col.iter_mut().zip(&u).zip(v) {
+                    *aij -= vi * uj + ui * vj;
+                }
+            }
+        }
+    }
+
+    /// Columns `first..` of `Q^T D Q` for a diagonal `D` (N×(N-first)), as the single
+    /// rank-2r update `D - U V^T - V U^T` with `U = D V T - V C / 2`,
+    /// `C = T^T V^T D V T`, written to `out`.
+    pub fn diagonal_sandwich_columns(&self, d: &[f64], first: usize, out: &mut Mat<f64>) {
+        let n = d.len();
+        let r = self.taus.len();
+        let v = self.vectors.as_ref();
+        let dv = Mat::from_fn(n, r, |i, j| d[i] * v[(i, j)]);
+        let mut w = Mat::<f64>::zeros(n, r);
+        matmul(w.as_mut(), dv.as_ref(), self.t.as_ref(), 1.0, false);
+        let mut vtw = Mat::<f64>::zeros(r, r);
+        matmul(vtw.as_mut(), v.transpose(), w.as_ref(), 1.0, false);
+        let mut c = Mat::<f64>::zeros(r, r);
+        matmul(c.as_mut(), self.t.transpose(), vtw.as_ref(), 1.0, false);
+        matmul(w.as_mut(), v, c.as_ref(), -0.5, true);
+        let m = n - first;
+        if out.nrows() != n || out.ncols() != m {
+            *out = Mat::zeros(n, m);
+        } else {
+            out.fill(0.0);
+        }
+        for j in 0..m {
+            out[(first + j, j)] = d[first + j];
+        }
+        matmul(out.as_mut(), w.as_ref(), v.subrows(first, m).transpose(), -1.0, true);
+        matmul(out.as_mut(), v, w.subrows(first, m).transpose(), -1.0, true);
+    }
+}
+
+/// Solves the small dense system `A X = B` by an SVD after scaling each row to unit
+/// maximum; returns `None` when the scaled matrix is singular to `rel_tol`.
+pub fn solve_small(a: &DMatrix<f64>, b: &DMatrix<f64>, rel_tol: f64) -> Option<DMatrix<f64>> {
+    let mut a = a.clone();
+    let mut b = b.clone();
+    for i in 0..a.nrows() {
+        let s = a.row(i).amax();
+        if s == 0.0 {
+            return None;
+        }
+        a.row_mut(i).scale_mut(1.0 / s);
+        b.row_mut(i).scale_mut(1.0 / s);
+    }
+    let svd = a.svd(true, true);
+    let max = svd.singular_values.max();
+    if svd.singular_values.min() <= rel_tol * max {
+        return None;
+    }
+    svd.solve(&b, 0.0).ok()
+}

@@ -1,0 +1,145 @@
+//! Appearance priors on correspondences (paper eq. 7-8).
+
+use crate::error::RegistrationError;
+
+/// Per-point class probabilities (N×C, row-major), e.g. from the patch CNN.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClassProbabilities {
+    classes: usize,
+    values: Vec<f64>,
+}
+
+impl ClassProbabilities {
+    /// Wraps `values` (one row of `classes` entries per point), normalising each row to
+    /// sum to 1.
+    ///
+    /// # Errors
+    /// A row that is negative, not finite or sums to zero, or a length that is not a
+    /// multiple of `classes`.
+    pub fn new(classes: usize, mut values: Vec<f64>, what: &'static str) -> Result<Self, RegistrationError> {
+        if classes == 0 || values.len() % classes != 0 {
+            return Err(RegistrationError::LengthMismatch {
+                what: "class probabilities",
+                expected: classes * (values.len() / classes.max(1)),
+                got: values.len(),
+            });
+        }
+        for (index, row) in values.chunks_exact_mut(classes).enumerate() {
+            if row.iter().any(|v| !v.is_finite() || *v < 0.0) {
+                return Err(RegistrationError::InvalidProbabilities {
+                    what,
+                    index,
+                    reason: "entries must be finite and non-negative",
+                });
+            }
+            let sum: f64 = row.iter().sum();
+            if sum <= 0.0 {
+                return Err(RegistrationError::InvalidProbabilities { what, index, reason: "entries sum to zero" });
+            }
+            row.iter_mut().for_each(|v| *v /= sum);
+        }
+        Ok(Self { classes, values })
+    }
+
+    /// Number of classes C.
+    #[must_use]
+    pub fn classes(&self) -> usize {
+        self.classes
+    }
+
+    /// Number of points.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.values.len() / self.classes
+    }
+
+    /// Whether there are no points.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+
+    /// The distribution of point `i`.
+    #[must_use]
+    pub fn row(&self, i: usize) -> &[f64] {
+        &self.values[i * self.classes..(i + 1) * self.classes]
+    }
+
+    /// The most probable class of each point.
+    #[must_use]
+    pub fn argmax(&self) -> Vec<usize> {
+        self.values
+            .chunks_exact(self.classes)
+            .map(|row| row.iter().enumerate().fold((0, f64::MIN), |b, (k, &v)| if v > b.1 { (k, v) } else { b }).0)
+            .collect()
+    }
+}
+
+/// How label distributions are compared.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Similarity {
+    /// Histogram intersection `s = sum_c min(p_c, q_c)` (paper eq. 8); dissimilarity
+    /// `1 - s` in [0, 1].
+    #[default]
+    HistogramIntersection,
+    /// Symmetric Kullback-Leibler divergence `(KL(p|q) + KL(q|p)) / 2`, with
+    /// probabilities floored at 1e-6 (what the reference code used).
+    SymmetricKl,
+}
+
+/// Floor on probabilities inside the logarithms of the KL divergence.
+const KL_FLOOR: f64 = 1e-6;
+
+impl Similarity {
+    /// Dissimilarity `delta(p, q) >= 0`, zero for identical distributions.
+    #[must_use]
+    pub fn dissimilarity(self, p: &[f64], q: &[f64]) -> f64 {
+        match self {
+            Self::HistogramIntersection => 1.0 - p.iter().zip(q).map(|(a, b)| a.min(*b)).sum::<f64>(),
+            Self::SymmetricKl => {
+                let kl: f64 = p
+                    .iter()
+                    .zip(q)
+                    .map(|(&a, &b)| {
+                        let (a, b) = (a.max(KL_FLOOR), b.max(KL_FLOOR));
+                        (a - b) * (a / b).ln()
+                    })
+                    .sum();
+                0.5 * kl
+            }
+        }
+    }
+}
+
+/// The label dissimilarity `delta_ij` of every source/target pair (N×M row-major).
+///
+/// # Errors
+/// [`RegistrationError::ClassCountMismatch`] when the two sets use different classes.
+pub fn dissimilarity_matrix(
+    source: &ClassProbabilities,
+    target: &ClassProbabilities,
+    similarity: Similarity,
+) -> Result<Vec<f64>, RegistrationError> {
+    if source.classes != target.classes {
+        return Err(RegistrationError::ClassCountMismatch {
+            source_classes: source.classes,
+            target_classes: target.classes,
+        });
+    }
+    let (n, m) = (source.len(), target.len());
+    let mut out = Vec::with_capacity(n * m);
+    for i in 0..n {
+        let p = source.row(i);
+        out.extend((0..m).map(|j| similarity.dissimilarity(p, target.row(j))));
+    }
+    Ok(out)
+}
+
+/// The prior of paper eq. 7, `pi_ij ∝ exp(beta s_ij)`, taken as
+/// `exp(-beta delta_ij)`: the proportionality constant is chosen so that identical
+/// label distributions leave a correspondence unchanged (`pi = 1`), and a prior that
+/// carries no information reduces TPS-RPM to its plain form.
+#[must_use]
+pub fn prior_matrix(dissimilarity: &[f64], beta: f64) -> Vec<f64> {
+    dissimilarity.iter().map(|d| (-beta * d).exp()).collect()
+}

@@ -1,0 +1,173 @@
+//! Demo ranking: register one target against many sources in parallel and order them
+//! by `bending(f) + bending(g)` (+ a weighted appearance mismatch), as demonstration
+//! selection does (paper section VI).
+//!
+//! A cheap first pass ([`crate::screening`], fewer iterations, factorisations made once
+//! per cloud) scores every source; the best `top_k` are then registered exactly and
+//! ordered by their exact cost.
+
+use rayon::prelude::*;
+
+use crate::error::RegistrationError;
+use crate::rpm::{Cloud, Registration, RpmParams, register, register_screening};
+use crate::screening::Screening;
+
+/// Parameters of a ranking.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RankParams {
+    /// Parameters of the exact registration (20 iterations by default).
+    pub exact: RpmParams,
+    /// Annealing iterations of the screening pass (10, as rll/lfd's batch ranking).
+    pub screening_iterations: usize,
+    /// Sinkhorn iterations per annealing step of the screening pass, each step warm
+    /// started from the previous one's scaling (5).
+    pub screening_sinkhorn_iterations: usize,
+    /// How many of the best-screened sources are registered exactly (5).
+    pub top_k: usize,
+}
+
+impl Default for RankParams {
+    fn default() -> Self {
+        Self { exact: RpmParams::default(), screening_iterations: 10, screening_sinkhorn_iterations: 5, top_k: 5 }
+    }
+}
+
+impl RankParams {
+    /// The registration parameters of the screening pass.
+    #[must_use]
+    pub fn screening(&self) -> RpmParams {
+        RpmParams {
+            iterations: self.screening_iterations,
+            sinkhorn_iterations: self.screening_sinkhorn_iterations,
+            sinkhorn_warm_start: true,
+            ..self.exact.clone()
+        }
+    }
+}
+
+/// A cloud with its screening factorisations, ready to be ranked against many times.
+#[derive(Debug, Clone)]
+pub struct Candidate {
+    cloud: Cloud,
+    screening: Screening,
+}
+
+impl Candidate {
+    /// Precomputes what the screening pass needs of `cloud`.
+    ///
+    /// # Errors
+    /// Invalid parameters, or a cloud whose fits are undetermined.
+    pub fn new(cloud: Cloud, params: &RankParams) -> Result<Self, RegistrationError> {
+        let screening = params.screening();
+        screening.validate()?;
+        let levels = Screening::new(cloud.basis(), &screening.bends(), screening.rot)?;
+        Ok(Self { cloud, screening: levels })
+    }
+
+    /// The cloud.
+    #[must_use]
+    pub fn cloud(&self) -> &Cloud {
+        &self.cloud
+    }
+
+    /// Its screening factorisations.
+    #[must_use]
+    pub fn screening(&self) -> &Screening {
+        &self.screening
+    }
+}
+
+/// One ranked source.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RankEntry {
+    /// Index of the source in the slice given to [`rank`].
+    pub source: usize,
+    /// `bending_forward + bending_backward + exact.appearance_weight * appearance`.
+    pub cost: f64,
+    /// Bending cost of `f` (registration frame).
+    pub bending_forward: f64,
+    /// Bending cost of `g`, bidirectional only.
+    pub bending_backward: Option<f64>,
+    /// Appearance mismatch, when both clouds carry labels and the prior is on.
+    pub appearance: Option<f64>,
+    /// Whether the costs come from the exact registration (else from screening).
+    pub exact: bool,
+}
+
+/// The outcome of [`rank`].
+#[derive(Debug, Clone)]
+pub struct Ranking {
+    /// Sources from best to worst: the exactly registered ones first.
+    pub entries: Vec<RankEntry>,
+    /// The exact registration of the best source.
+    pub best: Registration,
+}
+
+/// Ranks `sources` for `target`.
+///
+/// # Errors
+/// [`RegistrationError::InSource`] naming the first source that failed, or invalid
+/// parameters. An empty `sources` gives [`RegistrationError::TooFewPoints`].
+pub fn rank(target: &Candidate, sources: &[Candidate], params: &RankParams) -> Result<Ranking, RegistrationError> {
+    if sources.is_empty() {
+        return Err(RegistrationError::TooFewPoints { what: "source list", got: 0, needed: 1 });
+    }
+    let in_source =
+        |index: usize| move |e: RegistrationError| RegistrationError::InSource { index, error: Box::new(e) };
+    let mut order: Vec<RankEntry> = if params.top_k >= sources.len() {
+        (0..sources.len())
+            .map(|source| RankEntry {
+                source,
+                cost: 0.0,
+                bending_forward: 0.0,
+                bending_backward: None,
+                appearance: None,
+                exact: false,
+            })
+            .collect()
+    } else {
+        let screening = params.screening();
+        let mut screened = sources
+            .par_iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let c = register_screening(&s.cloud, &s.screening, &target.cloud, &target.screening, &screening)
+                    .map_err(in_source(i))?;
+                Ok(RankEntry {
+                    source: i,
+                    cost: c.cost(params.exact.appearance_weight),
+                    bending_forward: c.bending_forward,
+                    bending_backward: c.bending_backward,
+                    appearance: c.appearance,
+                    exact: false,
+                })
+            })
+            .collect::<Result<Vec<_>, RegistrationError>>()?;
+        screened.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+        screened
+    };
+    let k = params.top_k.clamp(1, sources.len());
+    let mut exact = order[..k]
+        .par_iter()
+        .map(|e| {
+            let reg = register(&sources[e.source].cloud, &target.cloud, &params.exact).map_err(in_source(e.source))?;
+            let entry = RankEntry {
+                source: e.source,
+                cost: reg.cost(params.exact.appearance_weight),
+                bending_forward: reg.bending_forward,
+                bending_backward: reg.bending_backward,
+                appearance: reg.appearance,
+                exact: true,
+            };
+            Ok((entry, reg))
+        })
+        .collect::<Result<Vec<_>, RegistrationError>>()?;
+    exact.sort_by(|a, b| a.0.cost.total_cmp(&b.0.cost));
+    let mut exact = exact.into_iter();
+    let (first, best) =
+        exact.next().ok_or(RegistrationError::TooFewPoints { what: "source list", got: 0, needed: 1 })?;
+    let mut entries = vec![first];
+    entries.extend(exact.map(|(e, _)| e));
+    entries.extend(order.drain(k..));
+    Ok(Ranking { entries, best })
+}

@@ -1,0 +1,235 @@
+//! The floating-point types the correspondence kernels run in: `f64` for the exact
+//! registration, `f32` for the screening pass of ranking (twice the SIMD lanes).
+
+use std::iter::Sum;
+use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
+
+/// A float the N×M kernels are generic over.
+pub trait Real:
+    faer::traits::ComplexField
+    + faer::traits::Conjugate<Canonical = Self>
+    + Copy
+    + Default
+    + PartialOrd
+    + Send
+    + Sync
+    + Sum
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + 'static
+{
+    /// 0.
+    const ZERO: Self;
+    /// 1.
+    const ONE: Self;
+    /// Conversion from `f64` (rounding).
+    fn from_f64(v: f64) -> Self;
+    /// Conversion to `f64` (exact).
+    fn to_f64(self) -> f64;
+    /// Square root.
+    #[must_use]
+    fn sqrt(self) -> Self;
+    /// `self * a + b` in one rounding (an FMA instruction where the target has one).
+    #[must_use]
+    fn mul_add(self, a: Self, b: Self) -> Self;
+    /// `exp(self)` for `self <= 0`, vectorisable (see [`exp_nonpositive`]).
+    #[must_use]
+    fn exp_nonpositive(self) -> Self;
+}
+
+impl Real for f64 {
+    const ZERO: Self = 0.0;
+    const ONE: Self = 1.0;
+    #[inline(always)]
+    fn from_f64(v: f64) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        f64::mul_add(self, a, b)
+    }
+    #[inline(always)]
+    fn exp_nonpositive(self) -> Self {
+        exp_nonpositive(self)
+    }
+}
+
+impl Real for f32 {
+    const ZERO: Self = 0.0;
+    const ONE: Self = 1.0;
+    #[inline(always)]
+    fn from_f64(v: f64) -> Self {
+        v as f32
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        f64::from(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f32::sqrt(self)
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        f32::mul_add(self, a, b)
+    }
+    #[inline(always)]
+    fn exp_nonpositive(self) -> Self {
+        exp_nonpositive_f32(self)
+    }
+}
+
+/// `exp(x)` for `x <= 0`, to within 2 ulp, written without branches or table look-ups so
+/// that loops over it vectorise. Arguments below -708 return 0 (as `exp` underflows).
+#[inline(always)]
+#[must_use]
+pub fn exp_nonpositive(x: f64) -> f64 {
+    const LOG2_E: f64 = std::f64::consts::LOG2_E;
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    // Adding and subtracting 1.5 * 2^52 rounds to the nearest integer in the FPU.
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    let underflow = x < -708.0;
+    let x = x.max(-708.0);
+    let k = (x * LOG2_E + ROUND) - ROUND;
+    let r = x - k * LN2_HI - k * LN2_LO;
+    // Taylor polynomial of exp on |r| <= ln2 / 2; degree 13 reaches f64 precision.
+    let mut p = 1.0 / 6_227_020_800.0;
+    for c in [
+        1.0 / 479_001_600.0,
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ] {
+        p = p.mul_add(r, c);
+    }
+    // 2^k through the exponent bits; k lies in [-1022, 0] here. Adding 2^52 puts the
+    // integer k + 1023 in the low mantissa bits, which keeps the loop free of float ->
+    // integer conversions (not vectorisable before AVX-512).
+    let biased = (k + 1023.0 + 4_503_599_627_370_496.0).to_bits() & 0x7ff;
+    let scale = f64::from_bits(biased << 52);
+    if underflow { 0.0 } else { p * scale }
+}
+
+/// The `f32` counterpart of [`exp_nonpositive`]; arguments below -87 return 0.
+#[inline(always)]
+#[must_use]
+pub fn exp_nonpositive_f32(x: f32) -> f32 {
+    const LOG2_E: f32 = std::f32::consts::LOG2_E;
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    const ROUND: f32 = 12_582_912.0;
+    let underflow = x < -87.0;
+    let x = x.max(-87.0);
+    let k = (x * LOG2_E + ROUND) - ROUND;
+    let r = x - k * LN2_HI - k * LN2_LO;
+    let mut p = 1.0 / 5_040.0;
+    for c in [1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
+        p = p.mul_add(r, c);
+    }
+    let biased = (k + 127.0 + 8_388_608.0).to_bits() & 0xff;
+    let scale = f32::from_bits(biased << 23);
+    if underflow { 0.0 } else { p * scale }
+}
+
+/// Lanes of one vector accumulator (an AVX2 register of `f32`), and how many
+/// accumulators run side by side: float addition is not reassociated on its own, so
+/// independent partial sums are what lets the loop keep the FMA units busy.
+const LANES: usize = 8;
+const ACCUMULATORS: usize = 4;
+
+/// `sum_i a_i b_i`, vectorised.
+#[inline]
+#[must_use]
+pub fn dot<T: Real>(a: &[T], b: &[T]) -> T {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [[T::ZERO; LANES]; ACCUMULATORS];
+    let wide = n / (LANES * ACCUMULATORS) * (LANES * ACCUMULATORS);
+    for (xa, xb) in a[..wide].chunks_exact(LANES * ACCUMULATORS).zip(b[..wide].chunks_exact(LANES * ACCUMULATORS)) {
+        for (k, acc) in acc.iter_mut().enumerate() {
+            for l in 0..LANES {
+                acc[l] = xa[k * LANES + l].mul_add(xb[k * LANES + l], acc[l]);
+            }
+        }
+    }
+    let narrow = wide + (n - wide) / LANES * LANES;
+    for (xa, xb) in a[wide..narrow].chunks_exact(LANES).zip(b[wide..narrow].chunks_exact(LANES)) {
+        for l in 0..LANES {
+            acc[0][l] = xa[l].mul_add(xb[l], acc[0][l]);
+        }
+    }
+    let tail: T = a[narrow..].iter().zip(&b[narrow..]).map(|(x, y)| *x * *y).sum();
+    acc.iter().flatten().copied().sum::<T>() + tail
+}
+
+/// `sum_i a_i`, vectorised.
+#[inline]
+#[must_use]
+pub fn sum<T: Real>(a: &[T]) -> T {
+    let mut acc = [T::ZERO; LANES * ACCUMULATORS];
+    let ca = a.chunks_exact(LANES * ACCUMULATORS);
+    let tail: T = ca.remainder().iter().copied().sum();
+    for xa in ca {
+        for l in 0..LANES * ACCUMULATORS {
+            acc[l] += xa[l];
+        }
+    }
+    acc.into_iter().sum::<T>() + tail
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_exp_matches_std_exp() {
+        let mut worst = 0.0_f64;
+        let mut worst32 = 0.0_f64;
+        for i in 0..200_000 {
+            let x = -f64::from(i) * 707.9 / 200_000.0;
+            worst = worst.max((exp_nonpositive(x) - x.exp()).abs() / x.exp());
+            let x32 = -(i as f32) * 86.9 / 200_000.0;
+            let e = f64::from(x32).exp();
+            worst32 = worst32.max((f64::from(exp_nonpositive_f32(x32)) - e).abs() / e);
+        }
+        assert!(worst < 1e-15, "f64: worst relative error {worst:e}");
+        assert!(worst32 < 1e-6, "f32: worst relative error {worst32:e}");
+        assert_eq!(exp_nonpositive(-800.0), 0.0);
+        assert_eq!(exp_nonpositive(0.0), 1.0);
+        assert_eq!(exp_nonpositive_f32(-100.0), 0.0);
+        assert_eq!(exp_nonpositive_f32(0.0), 1.0);
+    }
+
+    #[test]
+    fn vectorised_reductions_match_plain_sums() {
+        for n in [0, 1, 7, 8, 31, 32, 33, 150, 151] {
+            let a: Vec<f64> = (0..n).map(|i| f64::from(i) * 0.5 - 3.0).collect();
+            let b: Vec<f64> = (0..n).map(|i| 1.0 / (1.0 + f64::from(i))).collect();
+            let plain: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+            assert!((dot(&a, &b) - plain).abs() < 1e-12, "dot, n = {n}");
+            assert!((sum(&a) - a.iter().sum::<f64>()).abs() < 1e-12, "sum, n = {n}");
+        }
+    }
+}

@@ -1,0 +1,545 @@
+//! TPS-RPM (paper eq. 4-6) with appearance priors (eq. 7-8): deterministic annealing
+//! that alternates soft correspondences and TPS fits.
+
+use faer::Mat;
+use nalgebra::{Matrix3, Rotation3, Vector3};
+
+use crate::correspondence::{
+    OutlierModel, Sinkhorn, column_targets, fill_bidirectional, fill_forward, homogeneous, row_targets,
+};
+use crate::error::RegistrationError;
+use crate::fit::{Regularization, Solution, TpsBasis, Workspace, validate_points};
+use crate::kernel::{Columns, Point};
+use crate::normalize::{UnitBox, to_metric};
+use crate::prior::{ClassProbabilities, Similarity, dissimilarity_matrix, prior_matrix};
+use crate::real::Real;
+use crate::screening::Screening;
+use crate::tps::Tps;
+
+/// Majorisation steps per annealing level of the screening pass: one step lags behind
+/// the weighted fit enough to reorder close demos; two track it.
+const SCREENING_MM_STEPS: usize = 2;
+
+/// Fewest points a registered cloud may have.
+pub const MIN_POINTS: usize = 4;
+/// Added to every correspondence after normalisation, as rapprentice does, so that no
+/// point's weight is exactly zero (folded into the targets, never stored).
+const CORRESPONDENCE_FLOOR: f64 = 1e-9;
+
+/// Parameters of TPS-RPM. Lengths are in the registration frame, where each cloud fills
+/// a unit box (so they read as metres for clouds of about a metre). Defaults are those
+/// of the reference systems (rapprentice, rll/lfd).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RpmParams {
+    /// Annealing iterations (20 for selection and transfer; 10 for the ranking pass).
+    pub iterations: usize,
+    /// Bending coefficient at the first iteration (0.1), log-spaced down to...
+    pub bend_init: f64,
+    /// ...the bending coefficient at the last iteration (0.001).
+    pub bend_final: f64,
+    /// Correspondence radius (temperature) at the first iteration (0.1), log-spaced...
+    pub radius_init: f64,
+    /// ...down to the radius at the last iteration (0.005).
+    pub radius_final: f64,
+    /// Penalty per input axis on the linear part's deviation from the identity
+    /// (`[1e-4, 1e-4, 1e-1]`: a rope or towel lying on a table is flat in z).
+    pub rot: [f64; 3],
+    /// Outlier padding of the correspondence matrix.
+    pub outlier: OutlierModel,
+    /// Sinkhorn iterations per annealing step (10).
+    pub sinkhorn_iterations: usize,
+    /// Start each normalisation from the previous step's scaling (off: every step
+    /// starts from ones, as the reference systems do).
+    pub sinkhorn_warm_start: bool,
+    /// Fit `f` and its inverse `g` together (default) or `f` alone.
+    pub bidirectional: bool,
+    /// Label similarity of the appearance prior; `None` disables the prior.
+    pub prior: Option<Similarity>,
+    /// Weight `beta` of the prior (paper eq. 7), 10 as in the authors' code.
+    pub beta: f64,
+    /// Weight of the appearance mismatch in the cost `bending(f) + bending(g) +
+    /// weight * appearance` (1).
+    pub appearance_weight: f64,
+    /// Starting rotations about the vertical axis, evenly spaced over a full turn (1:
+    /// the identity only, as the reference systems). Annealing is local and never turns
+    /// a cloud half way round; with several starts the lowest cost wins, so that labels
+    /// decide between alignments that geometry alone cannot tell apart (paper Fig. 3).
+    pub turns: usize,
+}
+
+impl Default for RpmParams {
+    fn default() -> Self {
+        Self {
+            iterations: 20,
+            bend_init: 0.1,
+            bend_final: 0.001,
+            radius_init: 0.1,
+            radius_final: 0.005,
+            rot: [1e-4, 1e-4, 1e-1],
+            outlier: OutlierModel::default(),
+            sinkhorn_iterations: 10,
+            sinkhorn_warm_start: false,
+            bidirectional: true,
+            prior: Some(Similarity::HistogramIntersection),
+            beta: 10.0,
+            appearance_weight: 1.0,
+            turns: 1,
+        }
+    }
+}
+
+impl RpmParams {
+    /// Checks every parameter's range.
+    ///
+    /// # Errors
+    /// [`RegistrationError::InvalidParameter`] naming the first bad one.
+    pub fn validate(&self) -> Result<(), RegistrationError> {
+        let positive = [
+            ("bend_init", self.bend_init),
+            ("bend_final", self.bend_final),
+            ("radius_init", self.radius_init),
+            ("radius_final", self.radius_final),
+            ("outlier.prior", self.outlier.prior),
+            ("outlier.fraction", self.outlier.fraction),
+        ];
+        for (name, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(RegistrationError::InvalidParameter { name, value, expected: "a finite number > 0" });
+            }
+        }
+        if self.iterations == 0 {
+            return Err(RegistrationError::InvalidParameter { name: "iterations", value: 0.0, expected: "at least 1" });
+        }
+        if self.sinkhorn_iterations == 0 {
+            return Err(RegistrationError::InvalidParameter {
+                name: "sinkhorn_iterations",
+                value: 0.0,
+                expected: "at least 1",
+            });
+        }
+        if self.turns == 0 {
+            return Err(RegistrationError::InvalidParameter { name: "turns", value: 0.0, expected: "at least 1" });
+        }
+        if !(self.appearance_weight.is_finite() && self.appearance_weight >= 0.0) {
+            return Err(RegistrationError::InvalidParameter {
+                name: "appearance_weight",
+                value: self.appearance_weight,
+                expected: "a finite number >= 0",
+            });
+        }
+        if !(self.beta.is_finite() && self.beta >= 0.0) {
+            return Err(RegistrationError::InvalidParameter {
+                name: "beta",
+                value: self.beta,
+                expected: "a finite number >= 0",
+            });
+        }
+        Regularization { bend: self.bend_final, rot: self.rot }.validate()
+    }
+
+    /// Bending coefficients of the annealing schedule, log-spaced, ends included.
+    #[must_use]
+    pub fn bends(&self) -> Vec<f64> {
+        log_space(self.bend_init, self.bend_final, self.iterations)
+    }
+
+    /// Correspondence radii of the annealing schedule, log-spaced, ends included.
+    #[must_use]
+    pub fn radii(&self) -> Vec<f64> {
+        log_space(self.radius_init, self.radius_final, self.iterations)
+    }
+}
+
+/// `n` values from `a` to `b` evenly spaced in log scale (numpy's `geomspace`).
+#[must_use]
+pub fn log_space(a: f64, b: f64, n: usize) -> Vec<f64> {
+    match n {
+        0 => Vec::new(),
+        1 => vec![a],
+        _ => (0..n).map(|k| a * (b / a).powf(k as f64 / (n - 1) as f64)).collect(),
+    }
+}
+
+/// A point cloud made ready for registration: its unit box, the normalised points and
+/// their TPS basis, and optional class probabilities. Build once, register many times.
+#[derive(Debug, Clone)]
+pub struct Cloud {
+    points: Vec<Point>,
+    labels: Option<ClassProbabilities>,
+    frame: UnitBox,
+    normalized: Vec<Point>,
+    median: Point,
+    basis: TpsBasis,
+}
+
+impl Cloud {
+    /// Prepares `points` (metres) with optional per-point class probabilities.
+    ///
+    /// # Errors
+    /// Fewer than [`MIN_POINTS`] points, non-finite or coinciding points, or a label
+    /// array that does not have one row per point.
+    pub fn new(
+        points: &[Point],
+        labels: Option<ClassProbabilities>,
+        what: &'static str,
+    ) -> Result<Self, RegistrationError> {
+        validate_points(points, what, MIN_POINTS)?;
+        if let Some(l) = &labels {
+            if l.len() != points.len() {
+                return Err(RegistrationError::LengthMismatch {
+                    what: "class probabilities",
+                    expected: points.len(),
+                    got: l.len(),
+                });
+            }
+        }
+        let frame = UnitBox::of(points, what)?;
+        let normalized = frame.apply_all(points);
+        let basis = TpsBasis::new(&normalized, what)?;
+        Ok(Self { points: points.to_vec(), labels, frame, median: median(&normalized), normalized, basis })
+    }
+
+    /// The points, in metres.
+    #[must_use]
+    pub fn points(&self) -> &[Point] {
+        &self.points
+    }
+
+    /// The class probabilities, if any.
+    #[must_use]
+    pub fn labels(&self) -> Option<&ClassProbabilities> {
+        self.labels.as_ref()
+    }
+
+    /// Number of points.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether the cloud is empty (never true for a constructed cloud).
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// The TPS basis of the normalised points.
+    #[must_use]
+    pub fn basis(&self) -> &TpsBasis {
+        &self.basis
+    }
+}
+
+/// Per-axis median (the mean of the two middle values for an even count).
+fn median(points: &[Point]) -> Point {
+    let mut out = [0.0; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        let mut v: Vec<f64> = points.iter().map(|p| p[k]).collect();
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        *o = if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) };
+    }
+    out
+}
+
+/// The result of a registration.
+#[derive(Debug, Clone)]
+pub struct Registration {
+    /// `f`: source -> target, in metres.
+    pub forward: Tps,
+    /// `g`: target -> source, in metres (bidirectional variant only).
+    pub backward: Option<Tps>,
+    /// Bending cost of `f` in the registration frame (unit boxes), comparable across
+    /// clouds of any size.
+    pub bending_forward: f64,
+    /// Bending cost of `g` in the registration frame.
+    pub bending_backward: Option<f64>,
+    /// Appearance mismatch: the correspondence-weighted mean label dissimilarity
+    /// `sum m_ij delta_ij / sum m_ij`, when both clouds carry labels.
+    pub appearance: Option<f64>,
+    /// Weighted RMS distance (metres) between `f(x_i)` and the soft targets of the last
+    /// iteration.
+    pub residual_m: f64,
+    /// The same for `g` (bidirectional only).
+    pub residual_backward_m: Option<f64>,
+    /// Annealing iterations run.
+    pub iterations: usize,
+}
+
+impl Registration {
+    /// Ranking cost: `bending(f) + bending(g) + appearance_weight * appearance`.
+    #[must_use]
+    pub fn cost(&self, appearance_weight: f64) -> f64 {
+        combined_cost(self.bending_forward, self.bending_backward, self.appearance, appearance_weight)
+    }
+}
+
+/// The starting rotations of [`RpmParams::turns`] (about z, in the registration frame).
+fn turns(params: &RpmParams) -> impl Iterator<Item = Matrix3<f64>> {
+    let n = params.turns;
+    (0..n).map(move |k| {
+        *Rotation3::from_axis_angle(&Vector3::z_axis(), std::f64::consts::TAU * k as f64 / n as f64).matrix()
+    })
+}
+
+pub(crate) fn combined_cost(bf: f64, bg: Option<f64>, appearance: Option<f64>, appearance_weight: f64) -> f64 {
+    bf + bg.unwrap_or(0.0) + appearance.map_or(0.0, |a| appearance_weight * a)
+}
+
+/// Registers `source` to `target` with TPS-RPM.
+///
+/// # Errors
+/// Invalid parameters, label class counts that differ, or a fit that fails.
+pub fn register(source: &Cloud, target: &Cloud, params: &RpmParams) -> Result<Registration, RegistrationError> {
+    params.validate()?;
+    let bends = params.bends();
+    let regs: Vec<Regularization> = bends.iter().map(|&bend| Regularization { bend, rot: params.rot }).collect();
+    let mut best: Option<Registration> = None;
+    for start in turns(params) {
+        let mut f = ExactFitter::new(&source.basis, &regs);
+        let mut g = ExactFitter::new(&target.basis, &regs);
+        let outcome = anneal::<f64>(source, target, params, &start, &mut f, params.bidirectional.then_some(&mut g))?;
+        let f_sol = f.last.ok_or(RegistrationError::InvalidParameter {
+            name: "iterations",
+            value: 0.0,
+            expected: "at least 1",
+        })?;
+        let reg = Registration {
+            forward: to_metric(&source.basis.to_tps(&f_sol), &source.frame, &target.frame, &source.points),
+            backward: g
+                .last
+                .as_ref()
+                .map(|s| to_metric(&target.basis.to_tps(s), &target.frame, &source.frame, &target.points)),
+            bending_forward: source.basis.bending(&f_sol.z),
+            bending_backward: g.last.as_ref().map(|s| target.basis.bending(&s.z)),
+            appearance: outcome.appearance,
+            residual_m: outcome.residual * target.frame.scale,
+            residual_backward_m: outcome.residual_backward.map(|r| r * source.frame.scale),
+            iterations: params.iterations,
+        };
+        if best.as_ref().is_none_or(|b| reg.cost(params.appearance_weight) < b.cost(params.appearance_weight)) {
+            best = Some(reg);
+        }
+    }
+    best.ok_or(RegistrationError::InvalidParameter { name: "turns", value: 0.0, expected: "at least 1" })
+}
+
+/// Costs of a screening registration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScreeningCosts {
+    /// Bending cost of `f` (registration frame).
+    pub bending_forward: f64,
+    /// Bending cost of `g` (bidirectional only).
+    pub bending_backward: Option<f64>,
+    /// Appearance mismatch, when both clouds carry labels.
+    pub appearance: Option<f64>,
+}
+
+impl ScreeningCosts {
+    /// `bending(f) + bending(g) + appearance_weight * appearance`.
+    #[must_use]
+    pub fn cost(&self, appearance_weight: f64) -> f64 {
+        combined_cost(self.bending_forward, self.bending_backward, self.appearance, appearance_weight)
+    }
+}
+
+/// The cheap registration of the ranking pass (see [`crate::screening`]):
+/// `source_levels` and `target_levels` must have been built for `params`' schedule.
+///
+/// # Errors
+/// As [`register`].
+pub fn register_screening(
+    source: &Cloud,
+    source_levels: &Screening,
+    target: &Cloud,
+    target_levels: &Screening,
+    params: &RpmParams,
+) -> Result<ScreeningCosts, RegistrationError> {
+    params.validate()?;
+    if source_levels.levels() != params.iterations || target_levels.levels() != params.iterations {
+        return Err(RegistrationError::InvalidParameter {
+            name: "iterations",
+            value: params.iterations as f64,
+            expected: "the number of levels the screening factorisations were built for",
+        });
+    }
+    let mut best: Option<ScreeningCosts> = None;
+    for start in turns(params) {
+        let mut f = ScreeningFitter::new(&source.basis, source_levels, params.rot);
+        let mut g = ScreeningFitter::new(&target.basis, target_levels, params.rot);
+        let outcome = anneal::<f32>(source, target, params, &start, &mut f, params.bidirectional.then_some(&mut g))?;
+        let costs = ScreeningCosts {
+            bending_forward: f.bending(),
+            bending_backward: params.bidirectional.then(|| g.bending()),
+            appearance: outcome.appearance,
+        };
+        if best.as_ref().is_none_or(|b| costs.cost(params.appearance_weight) < b.cost(params.appearance_weight)) {
+            best = Some(costs);
+        }
+    }
+    best.ok_or(RegistrationError::InvalidParameter { name: "turns", value: 0.0, expected: "at least 1" })
+}
+
+/// One side of the annealing loop: fits to weighted soft targets and reports `f(x_i)`.
+trait Fitter {
+    fn fit(
+        &mut self,
+        level: usize,
+        targets: &[Point],
+        weights: &[f64],
+        warped: &mut [Point],
+    ) -> Result<(), RegistrationError>;
+}
+
+struct ExactFitter<'a> {
+    basis: &'a TpsBasis,
+    regs: &'a [Regularization],
+    last: Option<Solution>,
+    workspace: Workspace,
+}
+
+impl<'a> ExactFitter<'a> {
+    fn new(basis: &'a TpsBasis, regs: &'a [Regularization]) -> Self {
+        Self { basis, regs, last: None, workspace: Workspace::default() }
+    }
+}
+
+impl Fitter for ExactFitter<'_> {
+    fn fit(
+        &mut self,
+        level: usize,
+        targets: &[Point],
+        weights: &[f64],
+        warped: &mut [Point],
+    ) -> Result<(), RegistrationError> {
+        let t = Mat::from_fn(targets.len(), 3, |i, j| targets[i][j]);
+        let sol = self.basis.solve(t, Some(weights), &self.regs[level], &mut self.workspace)?;
+        self.basis.eval_at_points(&sol, warped);
+        self.last = Some(sol);
+        Ok(())
+    }
+}
+
+struct ScreeningFitter<'a> {
+    basis: &'a TpsBasis,
+    levels: &'a Screening,
+    rot: [f64; 3],
+    /// Majorisation steps per annealing level.
+    steps: usize,
+    z: Option<Mat<f64>>,
+    blended: Mat<f64>,
+}
+
+impl<'a> ScreeningFitter<'a> {
+    fn new(basis: &'a TpsBasis, levels: &'a Screening, rot: [f64; 3]) -> Self {
+        Self { basis, levels, rot, steps: SCREENING_MM_STEPS, z: None, blended: Mat::zeros(basis.len(), 3) }
+    }
+
+    fn bending(&self) -> f64 {
+        self.z.as_ref().map_or(0.0, |z| self.basis.bending(z))
+    }
+}
+
+impl Fitter for ScreeningFitter<'_> {
+    fn fit(
+        &mut self,
+        level: usize,
+        targets: &[Point],
+        weights: &[f64],
+        warped: &mut [Point],
+    ) -> Result<(), RegistrationError> {
+        for _ in 0..self.steps {
+            for (i, ((t, &w), f)) in targets.iter().zip(weights).zip(warped.iter()).enumerate() {
+                let w = w.min(1.0);
+                for k in 0..3 {
+                    self.blended[(i, k)] = w * t[k] + (1.0 - w) * f[k];
+                }
+            }
+            let fit = self.levels.fit(self.basis, level, &self.blended, self.rot, warped);
+            self.z = Some(fit.z);
+        }
+        Ok(())
+    }
+}
+
+struct Outcome {
+    appearance: Option<f64>,
+    residual: f64,
+    residual_backward: Option<f64>,
+}
+
+/// `sqrt(sum_i w_i |p_i - t_i|^2 / sum_i w_i)`.
+fn weighted_rms(points: &[Point], targets: &[Point], weights: &[f64]) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for ((p, t), &w) in points.iter().zip(targets).zip(weights) {
+        num += w * ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2) + (p[2] - t[2]).powi(2));
+        den += w;
+    }
+    (num / den).sqrt()
+}
+
+/// The annealing loop shared by the exact registration (`T = f64`) and the screening
+/// pass (`T = f32` correspondences; the fits stay in `f64`).
+/// `start` is the initial rotation of `f` about the source's median (`g` starts from
+/// its inverse), after the medians are aligned.
+fn anneal<T: Real>(
+    source: &Cloud,
+    target: &Cloud,
+    params: &RpmParams,
+    start: &Matrix3<f64>,
+    f: &mut impl Fitter,
+    mut g: Option<&mut impl Fitter>,
+) -> Result<Outcome, RegistrationError> {
+    let (n, m) = (source.len(), target.len());
+    let dissimilarity = match (params.prior, &source.labels, &target.labels) {
+        (Some(similarity), Some(ls), Some(lt)) => Some(dissimilarity_matrix(ls, lt, similarity)?),
+        _ => None,
+    };
+    let prior: Option<Vec<T>> = dissimilarity
+        .as_ref()
+        .filter(|_| params.beta > 0.0)
+        .map(|d| prior_matrix(d, params.beta).into_iter().map(T::from_f64).collect());
+    let radii = params.radii();
+    let x = &source.normalized;
+    let (mx, my) = (Vector3::from(source.median), Vector3::from(target.median));
+    let mut x_warped: Vec<Point> = x.iter().map(|p| (start * (Vector3::from(*p) - mx) + my).into()).collect();
+    let mut y_warped: Vec<Point> =
+        target.normalized.iter().map(|p| (start.transpose() * (Vector3::from(*p) - my) + mx).into()).collect();
+    let x_cols = Columns::<T>::from_points(x);
+    let y_cols = Columns::<T>::from_points(&target.normalized);
+    let mut x_warped_cols = Columns::<T>::from_points(&x_warped);
+    let mut y_warped_cols = Columns::<T>::from_points(&y_warped);
+    let x1 = homogeneous::<T>(x);
+    let y1 = homogeneous::<T>(&target.normalized);
+    let mut prob = vec![T::ZERO; n * m];
+    let mut sinkhorn = Sinkhorn::default();
+    let mut w_n = vec![0.0; n];
+    let mut t_n = vec![[0.0; 3]; n];
+    let mut w_m = vec![0.0; m];
+    let mut t_m = vec![[0.0; 3]; m];
+    for (level, &radius) in radii.iter().enumerate() {
+        if g.is_some() {
+            fill_bidirectional(&mut prob, &x_cols, &x_warped_cols, &y_cols, &y_warped_cols, radius, prior.as_deref());
+        } else {
+            fill_forward(&mut prob, &x_warped_cols, &y_cols, radius, prior.as_deref());
+        }
+        sinkhorn.normalize(&mut prob, n, m, &params.outlier, params.sinkhorn_iterations, params.sinkhorn_warm_start);
+        row_targets(&prob, &y1, CORRESPONDENCE_FLOOR, &mut w_n, &mut t_n);
+        f.fit(level, &t_n, &w_n, &mut x_warped)?;
+        x_warped_cols.assign(&x_warped);
+        if let Some(g) = g.as_deref_mut() {
+            column_targets(&prob, &x1, CORRESPONDENCE_FLOOR, &mut w_m, &mut t_m);
+            g.fit(level, &t_m, &w_m, &mut y_warped)?;
+            y_warped_cols.assign(&y_warped);
+        }
+    }
+    let appearance = dissimilarity.map(|d| {
+        let total: f64 = prob.iter().map(|v| v.to_f64() + CORRESPONDENCE_FLOOR).sum();
+        prob.iter().zip(&d).map(|(mij, dij)| (mij.to_f64() + CORRESPONDENCE_FLOOR) * dij).sum::<f64>() / total
+    });
+    Ok(Outcome {
+        appearance,
+        residual: weighted_rms(&x_warped, &t_n, &w_n),
+        residual_backward: g.is_some().then(|| weighted_rms(&y_warped, &t_m, &w_m)),
+    })
+}

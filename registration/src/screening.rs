@@ -1,0 +1,183 @@
+//! The cheap first pass of demo ranking: TPS-RPM whose fits reuse factorisations made
+//! once per point set.
+//!
+//! With unit weights the system matrix of a fit is `K^22 + lambda I` for a fixed
+//! annealing schedule, so its Cholesky factor and the dense system of the side
+//! conditions are computed once per point set and level; a fit is then two triangular
+//! solves. The weights of paper eq. 6 enter through the majorisation
+//! `w |f - ybar|^2 <= |f - (w ybar + (1 - w) f_prev)|^2 + const` (for `w <= 1`): an
+//! unweighted fit to the blended targets never increases the weighted objective, so
+//! one such step per annealing level stands in for the weighted fit.
+
+use faer::Mat;
+use nalgebra::{DMatrix, Vector3};
+
+use crate::error::RegistrationError;
+use crate::fit::{Regularization, TpsBasis};
+use crate::kernel::Point;
+use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, matmul, solve_small};
+
+/// Precomputed factorisations of one point set for one annealing schedule.
+#[derive(Debug, Clone)]
+pub struct Screening {
+    levels: Vec<Level>,
+}
+
+#[derive(Debug, Clone)]
+struct Level {
+    bend: f64,
+    /// Cholesky factor of `K^22 + lambda I`, computed in `f64` and kept in `f32`: the
+    /// screening pass streams one factor per fit, and half the bytes is what counts
+    /// when a library of factors no longer fits in cache.
+    chol: Mat<f32>,
+    /// `(K^22 + lambda I)^-1 G^_2`.
+    f: Mat<f64>,
+    /// Inverse of the dense system in `[d; nu]`.
+    small_inv: DMatrix<f64>,
+}
+
+/// The unknowns of one fit.
+#[derive(Debug, Clone)]
+pub(crate) struct ScreenedFit {
+    /// `z` with `a = Q_2 z`.
+    pub z: Mat<f64>,
+}
+
+impl Screening {
+    /// Factorises `basis` for the bending coefficients `bends` and penalty `rot`.
+    ///
+    /// # Errors
+    /// [`RegistrationError::Undetermined`] when the side conditions cannot be solved.
+    pub fn new(basis: &TpsBasis, bends: &[f64], rot: [f64; 3]) -> Result<Self, RegistrationError> {
+        let r = basis.affine_rank();
+        let m = basis.len() - r;
+        let levels = bends
+            .iter()
+            .map(|&bend| {
+                let reg = Regularization { bend, rot };
+                let mut chol = basis.k_hat().submatrix(r, r, m, m).to_owned();
+                for i in 0..m {
+                    chol[(i, i)] += bend;
+                }
+                cholesky_in_place(&mut chol).map_err(|_| RegistrationError::InvalidParameter {
+                    name: "bend",
+                    value: bend,
+                    expected: "a value for which the regularised kernel is positive definite",
+                })?;
+                let mut f = basis.g_hat().submatrix(r, 0, m, r).to_owned();
+                cholesky_solve_in_place(chol.as_ref(), f.as_mut());
+                let chol = Mat::from_fn(m, m, |i, j| if i >= j { chol[(i, j)] as f32 } else { 0.0 });
+                // [0 | F] in the layout that `small_system` expects: columns 3.. hold F.
+                let mut zf = Mat::<f64>::zeros(m, 3 + r);
+                zf.submatrix_mut(0, 3, m, r).copy_from(&f);
+                let mut a12_zf = Mat::<f64>::zeros(r, 3 + r);
+                matmul(a12_zf.as_mut(), basis.k_hat().submatrix(0, r, r, m), zf.as_ref(), 1.0, false);
+                let (lhs, _) = basis.small_system(&reg, &a12_zf, basis.g_hat(), &Mat::zeros(r, 3));
+                let small_inv = solve_small(&lhs, &DMatrix::identity(r + 4, r + 4), 1e-13)
+                    .ok_or(RegistrationError::Undetermined { rank: r, needed: 4 })?;
+                Ok(Level { bend, chol, f, small_inv })
+            })
+            .collect::<Result<Vec<_>, RegistrationError>>()?;
+        Ok(Self { levels })
+    }
+
+    /// Number of annealing levels.
+    #[must_use]
+    pub fn levels(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// The unweighted fit at `level` to targets `t` (N×3); writes `f(x_i)` to `warped`.
+    pub(crate) fn fit(
+        &self,
+        basis: &TpsBasis,
+        level: usize,
+        t: &Mat<f64>,
+        rot: [f64; 3],
+        warped: &mut [Point],
+    ) -> ScreenedFit {
+        let lv = &self.levels[level];
+        let n = basis.len();
+        let r = basis.affine_rank();
+        let m = n - r;
+        let mut t_hat = t.clone();
+        basis.q().apply_qt(&mut t_hat);
+        let mut z32 = Mat::from_fn(m, 3, |i, j| t_hat[(r + i, j)] as f32);
+        cholesky_solve_in_place(lv.chol.as_ref(), z32.as_mut());
+        let mut z = Mat::from_fn(m, 3, |i, j| f64::from(z32[(i, j)]));
+        let mut top = t_hat.submatrix(0, 0, r, 3).to_owned();
+        matmul(top.as_mut(), basis.k_hat().submatrix(0, r, r, m), z.as_ref(), -1.0, true);
+        let mut rhs = DMatrix::<f64>::zeros(r + 4, 3);
+        for i in 0..r {
+            for j in 0..3 {
+                rhs[(i, j)] = top[(i, j)];
+            }
+        }
+        for k in 0..3 {
+            rhs[(r + 1 + k, k)] = rot[k];
+        }
+        let sol = &lv.small_inv * rhs;
+        let nu = Mat::from_fn(r, 3, |i, j| sol[(4 + i, j)]);
+        matmul(z.as_mut(), lv.f.as_ref(), nu.as_ref(), 1.0, true);
+        let mut a = Mat::<f64>::zeros(n, 3);
+        a.submatrix_mut(r, 0, m, 3).copy_from(&z);
+        basis.q().apply_q(&mut a);
+        // f(x_i) = t_i + r_i with the residual r = G nu - lambda a (unit weights).
+        let mut g_nu = Mat::<f64>::zeros(n, 3);
+        matmul(g_nu.as_mut(), basis.g().as_ref(), nu.as_ref(), 1.0, false);
+        for (i, w) in warped.iter_mut().enumerate() {
+            let v = Vector3::new(t[(i, 0)], t[(i, 1)], t[(i, 2)]);
+            *w = [
+                v[0] + g_nu[(i, 0)] - lv.bend * a[(i, 0)],
+                v[1] + g_nu[(i, 1)] - lv.bend * a[(i, 1)],
+                v[2] + g_nu[(i, 2)] - lv.bend * a[(i, 2)],
+            ];
+        }
+        ScreenedFit { z }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn screening_fit_matches_the_exact_unweighted_fit() {
+        for flat in [false, true] {
+            let n = 40;
+            let x: Vec<Point> = (0..n)
+                .map(|i| {
+                    let t = i as f64 * 0.37;
+                    [t.sin(), (1.3 * t).cos(), if flat { 0.2 } else { (0.7 * t).sin() * 0.3 }]
+                })
+                .collect();
+            let y: Vec<Point> = x.iter().map(|p| [p[0] + 0.1 * p[1] * p[1], p[1] - 0.05, p[2] + 0.02 * p[0]]).collect();
+            let basis = TpsBasis::new(&x, "x").expect("basis");
+            let rot = [1e-4, 1e-4, 1e-1];
+            let bends = [0.1, 0.01];
+            let screening = Screening::new(&basis, &bends, rot).expect("screening");
+            let t = Mat::from_fn(n, 3, |i, j| y[i][j]);
+            for (level, &bend) in bends.iter().enumerate() {
+                let mut warped = vec![[0.0; 3]; n];
+                let fast = screening.fit(&basis, level, &t, rot, &mut warped);
+                let exact = basis
+                    .solve(t.clone(), None, &Regularization { bend, rot }, &mut crate::fit::Workspace::default())
+                    .expect("exact");
+                let mut direct = vec![[0.0; 3]; n];
+                basis.eval_at_points(&exact, &mut direct);
+                for i in 0..n {
+                    for k in 0..3 {
+                        assert!(
+                            (warped[i][k] - direct[i][k]).abs() < 1e-4,
+                            "flat {flat} level {level}: f(x_{i})[{k}] {} vs {}",
+                            warped[i][k],
+                            direct[i][k]
+                        );
+                    }
+                }
+                let (b_fast, b_exact) = (basis.bending(&fast.z), basis.bending(&exact.z));
+                assert!((b_fast - b_exact).abs() < 1e-3 * b_exact.max(1e-3), "bending {b_fast} vs {b_exact}");
+            }
+        }
+    }
+}

@@ -1,0 +1,88 @@
+//! The two-pass ranking (screening every source, exact registration of the best few)
+//! picks the winner that exact registration of every source picks.
+
+use lfd_registration::synthetic::{SmoothWarp, rope, rope_pair};
+use lfd_registration::{Candidate, Cloud, RankParams, RegistrationError, rank};
+use rand::Rng;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+const POINTS: usize = 80;
+
+fn candidate(points: &[[f64; 3]], params: &RankParams) -> Candidate {
+    Candidate::new(Cloud::new(points, None, "cloud").expect("cloud"), params).expect("candidate")
+}
+
+/// A deformed instance of `base`: bent, turned and moved on the table, resampled.
+fn instance(rng: &mut ChaCha8Rng, base: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    let warp = SmoothWarp::random(rng, base, 0.4, 0.15, 0.04, 0.15, false);
+    base.windows(2)
+        .map(|w| {
+            let t = rng.random_range(0.2..0.8);
+            warp.apply(&[
+                w[0][0] + t * (w[1][0] - w[0][0]),
+                w[0][1] + t * (w[1][1] - w[0][1]),
+                w[0][2] + t * (w[1][2] - w[0][2]),
+            ])
+        })
+        .collect()
+}
+
+#[test]
+fn screening_then_exact_top_k_picks_the_exact_winner() {
+    let params = RankParams::default();
+    let exhaustive = RankParams { top_k: usize::MAX, ..RankParams::default() };
+    // Ten rope configurations, each demonstrated three times (three deformed
+    // instances), and four new instances of each as test scenes: the best demo is one of
+    // three siblings, a close call that the screening pass must not get wrong.
+    let mut rng = ChaCha8Rng::seed_from_u64(2024);
+    let mut library = Vec::new();
+    let mut targets = Vec::new();
+    for _ in 0..10 {
+        let base = rope(&mut rng, POINTS + 1, 1.0, 0.002);
+        for _ in 0..3 {
+            library.push(candidate(&instance(&mut rng, &base), &params));
+        }
+        for _ in 0..4 {
+            targets.push(candidate(&instance(&mut rng, &base), &params));
+        }
+    }
+    let mut agree = 0;
+    for target in &targets {
+        let fast = rank(target, &library, &params).expect("rank");
+        let exact = rank(target, &library, &exhaustive).expect("exhaustive rank");
+        assert!(exact.entries.iter().all(|e| e.exact));
+        assert_eq!(fast.entries.len(), library.len());
+        assert!(fast.entries[..params.top_k].iter().all(|e| e.exact) && !fast.entries[params.top_k].exact);
+        if fast.entries[0].source == exact.entries[0].source {
+            agree += 1;
+        }
+    }
+    let share = f64::from(agree) / targets.len() as f64;
+    eprintln!("two-pass ranking agreed with the exhaustive winner for {agree} of {} targets", targets.len());
+    assert!(
+        share >= 0.95,
+        "the two-pass ranking picked the exhaustive winner for {agree} of {} targets",
+        targets.len()
+    );
+}
+
+#[test]
+fn ranking_orders_by_cost_and_reports_bad_sources() {
+    let params = RankParams::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let (x, y, _) = rope_pair(&mut rng, POINTS);
+    let target = candidate(&y, &params);
+    let sources: Vec<Candidate> = (0..8u64)
+        .map(|s| {
+            let mut rng = ChaCha8Rng::seed_from_u64(50 + s);
+            candidate(&rope(&mut rng, POINTS, 1.0, 0.002), &params)
+        })
+        .chain(std::iter::once(candidate(&x, &params)))
+        .collect();
+    let ranking = rank(&target, &sources, &params).expect("rank");
+    assert_eq!(ranking.entries[0].source, 8, "the rope the target was made from wins");
+    let exact: Vec<f64> = ranking.entries.iter().filter(|e| e.exact).map(|e| e.cost).collect();
+    assert!(exact.windows(2).all(|w| w[0] <= w[1]), "exact costs ascend: {exact:?}");
+    assert!(matches!(rank(&target, &[], &params), Err(RegistrationError::TooFewPoints { .. })));
+}
