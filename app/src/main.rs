@@ -3,6 +3,10 @@
 //! This binary is glue: the algorithms live in the library crates. Only `main` maps
 //! outcomes to exit codes: 0 success, 1 bad data, 2 bad usage.
 
+// Doc comments of the argument structs are the command-line help, where backticks
+// around PLY property names would be printed literally.
+#![allow(clippy::doc_markdown)]
+
 mod cli_error;
 mod cloud_io;
 mod cmd;

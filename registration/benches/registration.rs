@@ -2,6 +2,9 @@
 //! 20-iteration registration of a 150-point pair, a 10-iteration screening fit, and
 //! ranking one target against 300 sources.
 
+// criterion's macros generate undocumented items.
+#![allow(missing_docs)]
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use lfd_registration::rpm::register_screening;
 use lfd_registration::synthetic::rope_pair;
@@ -19,7 +22,7 @@ fn exact_pair(c: &mut Criterion) {
     let (x, y) = pair(1, 150);
     let params = RpmParams::default();
     c.bench_function("exact bidirectional 20 it, 150 points", |b| {
-        b.iter(|| register(&x, &y, &params).expect("register"))
+        b.iter(|| register(&x, &y, &params).expect("register"));
     });
 }
 
@@ -33,7 +36,7 @@ fn screening_fit(c: &mut Criterion) {
         b.iter(|| register_screening(x.cloud(), x.screening(), y.cloud(), y.screening(), &screening).expect("screen"));
     });
     c.bench_function("screening precompute, 150 points", |b| {
-        b.iter(|| Candidate::new(x.cloud().clone(), &params).expect("prepare"))
+        b.iter(|| Candidate::new(x.cloud().clone(), &params).expect("prepare"));
     });
 }
 
@@ -45,7 +48,7 @@ fn ranking(c: &mut Criterion) {
     let mut group = c.benchmark_group("rank");
     group.sample_size(10);
     group.bench_function("300 sources x 150 points (prepared)", |b| {
-        b.iter(|| rank(&target, &sources, &params).expect("rank"))
+        b.iter(|| rank(&target, &sources, &params).expect("rank"));
     });
     group.finish();
 }

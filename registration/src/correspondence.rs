@@ -75,7 +75,9 @@ impl<T: Real> Sinkhorn<T> {
             let r_max = r.iter().fold(T::ZERO, |a, &b| if b > a { b } else { a });
             if r_max > T::ZERO {
                 let inv = T::ONE / r_max;
-                r.iter_mut().for_each(|v| *v = *v * inv);
+                for v in r.iter_mut() {
+                    *v *= inv;
+                }
             }
             // c = b / (r^T P)
             let (c_in, c_out) = c.split_at_mut(m);
@@ -189,7 +191,7 @@ pub(crate) fn fill_forward<T: Real>(
     }
 }
 
-#[inline(always)]
+#[inline]
 fn squared_norm<T: Real>(d0: T, d1: T, d2: T) -> T {
     d0.mul_add(d0, d1.mul_add(d1, d2 * d2))
 }
@@ -197,7 +199,7 @@ fn squared_norm<T: Real>(d0: T, d1: T, d2: T) -> T {
 /// Paper eq. 7: `m_ij <- pi_ij m_ij` before normalisation.
 fn apply_prior<T: Real>(row: &mut [T], prior: &[T]) {
     for (out, &pi) in row.iter_mut().zip(prior) {
-        *out = *out * pi;
+        *out *= pi;
     }
 }
 

@@ -67,8 +67,8 @@ mod tests {
     fn kernel_matrix_is_symmetric_with_zero_diagonal() {
         let x = [[0.0, 0.0, 0.0], [3.0, 4.0, 0.0], [0.0, 0.0, 2.0]];
         let k = kernel_matrix(&x);
-        assert_eq!(k[(0, 1)], -5.0);
-        assert_eq!(k[(1, 0)], -5.0);
-        assert_eq!(k[(2, 2)], 0.0);
+        assert!((k[(0, 1)] + 5.0).abs() < 1e-15);
+        assert!((k[(1, 0)] + 5.0).abs() < 1e-15);
+        assert!(k[(2, 2)].abs() < 1e-15);
     }
 }

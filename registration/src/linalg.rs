@@ -1,7 +1,9 @@
 //! Dense linear-algebra building blocks over faer, all sequential: parallelism in this
 //! crate lives one level up, across point-set pairs.
 
+use faer::Spec;
 use faer::linalg::cholesky::llt;
+use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 use nalgebra::DMatrix;
 
@@ -13,9 +15,9 @@ use crate::real::dot;
 pub fn cholesky_in_place(a: &mut Mat<f64>) -> Result<(), usize> {
     let n = a.nrows();
     let mut buf =
-        dyn_stack::MemBuffer::new(llt::factor::cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default()));
+        dyn_stack::MemBuffer::new(llt::factor::cholesky_in_place_scratch::<f64>(n, Par::Seq, Spec::default()));
     let stack = dyn_stack::MemStack::new(&mut buf);
-    llt::factor::cholesky_in_place(a.as_mut(), Default::default(), Par::Seq, stack, Default::default())
+    llt::factor::cholesky_in_place(a.as_mut(), LltRegularization::default(), Par::Seq, stack, Spec::default())
         .map(|_| ())
         .map_err(|e| match e {
             llt::factor::LltError::NonPositivePivot { index } => index,

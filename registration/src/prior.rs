@@ -17,7 +17,7 @@ impl ClassProbabilities {
     /// A row that is negative, not finite or sums to zero, or a length that is not a
     /// multiple of `classes`.
     pub fn new(classes: usize, mut values: Vec<f64>, what: &'static str) -> Result<Self, RegistrationError> {
-        if classes == 0 || values.len() % classes != 0 {
+        if classes == 0 || !values.len().is_multiple_of(classes) {
             return Err(RegistrationError::LengthMismatch {
                 what: "class probabilities",
                 expected: classes * (values.len() / classes.max(1)),
@@ -36,7 +36,9 @@ impl ClassProbabilities {
             if sum <= 0.0 {
                 return Err(RegistrationError::InvalidProbabilities { what, index, reason: "entries sum to zero" });
             }
-            row.iter_mut().for_each(|v| *v /= sum);
+            for v in row.iter_mut() {
+                *v /= sum;
+            }
         }
         Ok(Self { classes, values })
     }

@@ -2,7 +2,7 @@
 //! registration, `f32` for the screening pass of ranking (twice the SIMD lanes).
 
 use std::iter::Sum;
-use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
+use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub};
 
 /// A float the N×M kernels are generic over.
 pub trait Real:
@@ -20,6 +20,7 @@ pub trait Real:
     + Div<Output = Self>
     + Neg<Output = Self>
     + AddAssign
+    + MulAssign
     + 'static
 {
     /// 0.
@@ -44,23 +45,23 @@ pub trait Real:
 impl Real for f64 {
     const ZERO: Self = 0.0;
     const ONE: Self = 1.0;
-    #[inline(always)]
+    #[inline]
     fn from_f64(v: f64) -> Self {
         v
     }
-    #[inline(always)]
+    #[inline]
     fn to_f64(self) -> f64 {
         self
     }
-    #[inline(always)]
+    #[inline]
     fn sqrt(self) -> Self {
         f64::sqrt(self)
     }
-    #[inline(always)]
+    #[inline]
     fn mul_add(self, a: Self, b: Self) -> Self {
         f64::mul_add(self, a, b)
     }
-    #[inline(always)]
+    #[inline]
     fn exp_nonpositive(self) -> Self {
         exp_nonpositive(self)
     }
@@ -69,23 +70,23 @@ impl Real for f64 {
 impl Real for f32 {
     const ZERO: Self = 0.0;
     const ONE: Self = 1.0;
-    #[inline(always)]
+    #[inline]
     fn from_f64(v: f64) -> Self {
         v as f32
     }
-    #[inline(always)]
+    #[inline]
     fn to_f64(self) -> f64 {
         f64::from(self)
     }
-    #[inline(always)]
+    #[inline]
     fn sqrt(self) -> Self {
         f32::sqrt(self)
     }
-    #[inline(always)]
+    #[inline]
     fn mul_add(self, a: Self, b: Self) -> Self {
         f32::mul_add(self, a, b)
     }
-    #[inline(always)]
+    #[inline]
     fn exp_nonpositive(self) -> Self {
         exp_nonpositive_f32(self)
     }
@@ -97,8 +98,8 @@ impl Real for f32 {
 #[must_use]
 pub fn exp_nonpositive(x: f64) -> f64 {
     const LOG2_E: f64 = std::f64::consts::LOG2_E;
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
     // Adding and subtracting 1.5 * 2^52 rounds to the nearest integer in the FPU.
     const ROUND: f64 = 6_755_399_441_055_744.0;
     let underflow = x < -708.0;
@@ -216,10 +217,10 @@ mod tests {
         }
         assert!(worst < 1e-15, "f64: worst relative error {worst:e}");
         assert!(worst32 < 1e-6, "f32: worst relative error {worst32:e}");
-        assert_eq!(exp_nonpositive(-800.0), 0.0);
-        assert_eq!(exp_nonpositive(0.0), 1.0);
-        assert_eq!(exp_nonpositive_f32(-100.0), 0.0);
-        assert_eq!(exp_nonpositive_f32(0.0), 1.0);
+        assert!(exp_nonpositive(-800.0).abs() < f64::MIN_POSITIVE);
+        assert!((exp_nonpositive(0.0) - 1.0).abs() < f64::EPSILON);
+        assert!(exp_nonpositive_f32(-100.0).abs() < f32::MIN_POSITIVE);
+        assert!((exp_nonpositive_f32(0.0) - 1.0).abs() < f32::EPSILON);
     }
 
     #[test]

@@ -184,15 +184,16 @@ impl Cloud {
         what: &'static str,
     ) -> Result<Self, RegistrationError> {
         validate_points(points, what, MIN_POINTS)?;
-        if let Some(l) = &labels {
-            if l.len() != points.len() {
-                return Err(RegistrationError::LengthMismatch {
-                    what: "class probabilities",
-                    expected: points.len(),
-                    got: l.len(),
-                });
-            }
+        if let Some(l) = &labels
+            && l.len() != points.len()
+        {
+            return Err(RegistrationError::LengthMismatch {
+                what: "class probabilities",
+                expected: points.len(),
+                got: l.len(),
+            });
         }
+
         let frame = UnitBox::of(points, what)?;
         let normalized = frame.apply_all(points);
         let basis = TpsBasis::new(&normalized, what)?;

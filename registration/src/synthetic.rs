@@ -18,8 +18,8 @@ pub fn rope(rng: &mut impl Rng, n: usize, length_m: f64, noise_m: f64) -> Vec<Po
     let waves: Vec<(f64, f64, f64)> = (1..=3)
         .map(|k| {
             (
-                rng.random_range(-1.2..1.2) / k as f64,
-                k as f64 * std::f64::consts::PI,
+                rng.random_range(-1.2..1.2) / f64::from(k),
+                f64::from(k) * std::f64::consts::PI,
                 rng.random_range(0.0..std::f64::consts::TAU),
             )
         })

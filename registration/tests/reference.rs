@@ -1,5 +1,8 @@
-//! Golden tests against the independent NumPy reference in
+//! Golden tests against the independent numpy reference in
 //! `python/reference/tps_reference.py` (which wrote the fixtures in `tests/fixtures/`).
+
+// 3×3 blocks compared entry by entry read best as index loops.
+#![allow(clippy::needless_range_loop)]
 
 use lfd_registration::{Point, Regularization, TpsBasis};
 use serde_json::Value;

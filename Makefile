@@ -1,0 +1,61 @@
+# lfd: the two commands a fresh machine needs are `make demo` and `make test`; both set
+# up what is missing on their own.
+
+SHELL := /bin/bash
+.SHELLFLAGS := -euo pipefail -c
+
+LFD_CACHE ?= $(HOME)/.cache/lfd
+export LFD_CACHE
+# One build directory per machine kind outside the checkout, shared by every clone, so
+# that reruns do not rebuild from scratch. Keyed by the CPU model because the build
+# targets its vector units.
+CPU_KEY := $(shell (grep -m1 'model name' /proc/cpuinfo 2>/dev/null || uname -m) | sha256sum | cut -c1-12)
+export CARGO_TARGET_DIR ?= $(LFD_CACHE)/target-$(CPU_KEY)
+CARGO ?= cargo
+VENV := .venv
+PY := $(VENV)/bin/python
+
+.PHONY: all setup build test bench demo fmt clippy reference
+
+all: build
+
+## setup: the Python environment (.venv, cached) and the shared build directory
+setup:
+	@scripts/setup-venv.sh
+	@mkdir -p "$(CARGO_TARGET_DIR)"
+	@if [ ! -e target ]; then ln -s "$(CARGO_TARGET_DIR)" target; fi
+
+build: setup
+	$(CARGO) build --release -p lfd
+
+## test: formatting, lints, every test, and the NumPy reference's fixtures
+test: setup
+	$(CARGO) fmt --all -- --check
+	$(CARGO) clippy --workspace --all-targets -- -D warnings
+	$(CARGO) test --workspace
+	$(MAKE) --no-print-directory reference
+
+## reference: the committed fixtures are what the committed NumPy script writes
+reference: setup
+	$(PY) python/reference/tps_reference.py selftest
+	@tmp=$$(mktemp -d); \
+	$(PY) python/reference/tps_reference.py fixtures "$$tmp" >/dev/null; \
+	for f in tps_fit.json tps_rpm.json; do \
+	  cmp -s "$$tmp/$$f" registration/tests/fixtures/$$f || { echo "fixture $$f differs from what python/reference/tps_reference.py writes"; rm -rf "$$tmp"; exit 1; }; \
+	done; rm -rf "$$tmp"; echo "reference fixtures: up to date"
+
+## bench: criterion benchmarks, `lfd bench registration`, and the NumPy reference timing
+bench: build
+	$(CARGO) bench -p lfd-registration --bench registration
+	"$(CARGO_TARGET_DIR)/release/lfd" bench registration
+	$(PY) python/reference/tps_reference.py bench --points 60 150
+
+## demo: the main job on the built-in default
+demo: build
+	"$(CARGO_TARGET_DIR)/release/lfd" demo
+
+fmt:
+	$(CARGO) fmt --all
+
+clippy:
+	$(CARGO) clippy --workspace --all-targets -- -D warnings
