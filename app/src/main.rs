@@ -33,15 +33,20 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Fit a thin-plate spline to known correspondences (point i of SOURCE -> point i of TARGET).
+    #[command(allow_negative_numbers = true)]
     Fit(cmd::fit::Args),
     /// Register SOURCE to TARGET with TPS-RPM (with the appearance prior when both carry labels).
+    #[command(allow_negative_numbers = true)]
     Register(cmd::register::Args),
     /// Apply a saved warp to a point cloud or to a list of poses.
     Warp(cmd::warp::Args),
     /// Rank SOURCE clouds by how well they register to TARGET.
+    #[command(allow_negative_numbers = true)]
     Rank(cmd::rank::Args),
     /// Measure performance.
     Bench(cmd::bench::Args),
+    /// Run the registration pipeline end to end on a built-in scene.
+    Demo(cmd::demo::Args),
 }
 
 fn main() -> ExitCode {
@@ -60,6 +65,7 @@ fn main() -> ExitCode {
         Command::Warp(args) => cmd::warp::run(&args),
         Command::Rank(args) => cmd::rank::run(&args),
         Command::Bench(args) => cmd::bench::run(&args),
+        Command::Demo(args) => cmd::demo::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

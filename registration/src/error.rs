@@ -9,7 +9,7 @@ use thiserror::Error;
 #[non_exhaustive]
 pub enum RegistrationError {
     /// A point set has fewer points than the operation needs.
-    #[error("{what} has {got} points, at least {needed} are needed")]
+    #[error("{what} has {got} points; {needed} or more are needed")]
     TooFewPoints {
         /// Which point set ("source", "target", ...).
         what: &'static str,
