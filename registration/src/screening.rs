@@ -51,22 +51,28 @@ impl Screening {
     pub fn new(basis: &TpsBasis, bends: &[f64], rot: [f64; 3]) -> Result<Self, RegistrationError> {
         let r = basis.affine_rank();
         let m = basis.len() - r;
+        let mut work = Mat::<f64>::zeros(m, m);
         let levels = bends
             .iter()
             .map(|&bend| {
                 let reg = Regularization { bend, rot };
-                let mut chol = basis.k_hat().submatrix(r, r, m, m).to_owned();
+                work.copy_from(basis.k_hat().submatrix(r, r, m, m));
                 for i in 0..m {
-                    chol[(i, i)] += bend;
+                    work[(i, i)] += bend;
                 }
-                cholesky_in_place(&mut chol).map_err(|_| RegistrationError::InvalidParameter {
+                cholesky_in_place(&mut work).map_err(|_| RegistrationError::InvalidParameter {
                     name: "bend",
                     value: bend,
                     expected: "a value for which the regularised kernel is positive definite",
                 })?;
                 let mut f = basis.g_hat().submatrix(r, 0, m, r).to_owned();
-                cholesky_solve_in_place(chol.as_ref(), f.as_mut());
-                let chol = Mat::from_fn(m, m, |i, j| if i >= j { chol[(i, j)] as f32 } else { 0.0 });
+                cholesky_solve_in_place(work.as_ref(), f.as_mut());
+                let mut chol = Mat::<f32>::zeros(m, m);
+                for j in 0..m {
+                    for (d, &v) in chol.col_as_slice_mut(j)[j..].iter_mut().zip(&work.col_as_slice(j)[j..]) {
+                        *d = v as f32;
+                    }
+                }
                 // [0 | F] in the layout that `small_system` expects: columns 3.. hold F.
                 let mut zf = Mat::<f64>::zeros(m, 3 + r);
                 zf.submatrix_mut(0, 3, m, r).copy_from(&f);
