@@ -32,8 +32,8 @@ build: setup
 test: setup
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
-	$(CARGO) test --workspace
 	$(MAKE) --no-print-directory reference
+	$(CARGO) test --workspace
 
 ## reference: the committed fixtures are what the committed NumPy script writes
 reference: setup

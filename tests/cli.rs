@@ -22,8 +22,11 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// Class count and the probabilities of point i.
+type Labels<'a> = (usize, &'a dyn Fn(usize) -> Vec<f64>);
+
 /// An ASCII PLY written by hand (not by lfd), optionally with class probabilities.
-fn write_ply(path: &Path, points: &[[f64; 3]], probs: Option<(usize, &dyn Fn(usize) -> Vec<f64>)>) {
+fn write_ply(path: &Path, points: &[[f64; 3]], probs: Option<Labels<'_>>) {
     let mut s = format!("ply\nformat ascii 1.0\ncomment test cloud\nelement vertex {}\n", points.len());
     s += "property double x\nproperty double y\nproperty double z\n";
     if let Some((k, _)) = probs {
@@ -73,7 +76,7 @@ fn read_ply_points(path: &Path) -> Vec<[f64; 3]> {
 fn labels_of(n: usize) -> impl Fn(usize) -> Vec<f64> {
     move |i| {
         let s = i as f64 / (n - 1) as f64;
-        if !(0.06..=0.94).contains(&s) { vec![0.85, 0.05, 0.05, 0.05] } else { vec![0.05, 0.05, 0.85, 0.05] }
+        if (0.06..=0.94).contains(&s) { vec![0.05, 0.05, 0.85, 0.05] } else { vec![0.85, 0.05, 0.05, 0.05] }
     }
 }
 
@@ -196,7 +199,7 @@ fn warp_poses_keeps_rotations_orthonormal() {
         assert!(
             (r.transpose() * r - nalgebra::Matrix3::identity()).amax() < 1e-9 && (r.determinant() - 1.0).abs() < 1e-9
         );
-        assert_eq!(m[3], [0.0, 0.0, 0.0, 1.0]);
+        assert!(m[3].iter().zip([0.0, 0.0, 0.0, 1.0]).all(|(a, b)| (a - b).abs() < 1e-12), "{:?}", m[3]);
     }
 }
 

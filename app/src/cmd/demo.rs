@@ -143,7 +143,7 @@ fn demo(rng: &mut ChaCha8Rng, base: &[Point]) -> Demo {
     let labels = (0..n)
         .flat_map(|i| {
             let s = i as f64 / (n - 1) as f64;
-            let class = if !(0.05..=0.95).contains(&s) { 0 } else { 2 };
+            let class = if (0.05..=0.95).contains(&s) { 2 } else { 0 };
             (0..CLASSES).map(move |c| if c == class { 0.85 } else { 0.05 })
         })
         .collect();
