@@ -15,17 +15,18 @@ fn mean_error(f: &lfd_registration::Tps, x: &[Point], truth: &SmoothWarp) -> f64
         / x.len() as f64
 }
 
+/// Registers two unlabelled clouds.
+fn register_plain(x: &[Point], y: &[Point], params: &RpmParams) -> lfd_registration::Registration {
+    register(&Cloud::new(x, None, "source").expect("source"), &Cloud::new(y, None, "target").expect("target"), params)
+        .expect("register")
+}
+
 #[test]
 fn recovers_a_smooth_deformation_of_a_rope() {
     for seed in 0..8 {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let (x, y, truth) = rope_pair(&mut rng, 80);
-        let reg = register(
-            &Cloud::new(&x, None, "source").expect("x"),
-            &Cloud::new(&y, None, "target").expect("y"),
-            &RpmParams::default(),
-        )
-        .expect("register");
+        let reg = register_plain(&x, &y, &RpmParams::default());
         let err = mean_error(&reg.forward, &x, &truth);
         // The target resamples the curve between the source's points (spacing 1.3 cm),
         // so correspondences are only defined up to about half a spacing.
@@ -43,12 +44,7 @@ fn recovers_a_smooth_deformation_of_a_sheet() {
         let x = sheet(&mut rng, 15, 15, 0.4, 0.001);
         let truth = SmoothWarp::random(&mut rng, &x, 0.15, 0.1, 0.05, 0.15, true);
         let y = truth.apply_all(&sheet(&mut rng, 16, 14, 0.4, 0.001));
-        let reg = register(
-            &Cloud::new(&x, None, "source").expect("x"),
-            &Cloud::new(&y, None, "target").expect("y"),
-            &RpmParams::default(),
-        )
-        .expect("register");
+        let reg = register_plain(&x, &y, &RpmParams::default());
         let err = mean_error(&reg.forward, &x, &truth);
         let before = mean_error(&lfd_registration::Tps::identity(), &x, &truth);
         // In the plane a flat sheet's interior can slide unseen; the error that remains
@@ -65,9 +61,7 @@ fn one_way_variant_recovers_a_rope_too() {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let (x, y, truth) = rope_pair(&mut rng, 80);
     let params = RpmParams { bidirectional: false, ..RpmParams::default() };
-    let reg =
-        register(&Cloud::new(&x, None, "source").expect("x"), &Cloud::new(&y, None, "target").expect("y"), &params)
-            .expect("register");
+    let reg = register_plain(&x, &y, &params);
     assert!(reg.backward.is_none() && reg.bending_backward.is_none());
     let err = mean_error(&reg.forward, &x, &truth);
     assert!(err < 0.015, "mean error {err:.4} m");
@@ -78,14 +72,12 @@ fn registration_does_not_depend_on_where_the_clouds_are_or_their_units() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let (x, y, _) = rope_pair(&mut rng, 60);
     let params = RpmParams::default();
-    let base = register(&Cloud::new(&x, None, "x").expect("x"), &Cloud::new(&y, None, "y").expect("y"), &params)
-        .expect("base");
+    let base = register_plain(&x, &y, &params);
     // Far from the origin and in millimetres.
     let moved = |p: &Point| [1000.0 * (p[0] + 40.0), 1000.0 * (p[1] - 25.0), 1000.0 * (p[2] + 3.0)];
     let xm: Vec<Point> = x.iter().map(moved).collect();
     let ym: Vec<Point> = y.iter().map(moved).collect();
-    let far = register(&Cloud::new(&xm, None, "x").expect("x"), &Cloud::new(&ym, None, "y").expect("y"), &params)
-        .expect("far");
+    let far = register_plain(&xm, &ym, &params);
     assert!((far.bending_forward - base.bending_forward).abs() < 1e-6 * base.bending_forward.max(1e-3));
     for p in &x {
         let (a, b) = (moved(&base.forward.eval(p)), far.forward.eval(&moved(p)));
