@@ -357,17 +357,18 @@ pub fn register_screening(
     params: &RpmParams,
 ) -> Result<ScreeningCosts, RegistrationError> {
     params.validate()?;
-    if source_levels.levels() != params.iterations || target_levels.levels() != params.iterations {
+    let bends = params.bends();
+    if !(source_levels.is_built_for(&bends, params.rot) && target_levels.is_built_for(&bends, params.rot)) {
         return Err(RegistrationError::InvalidParameter {
             name: "iterations",
             value: params.iterations as f64,
-            expected: "the number of levels the screening factorisations were built for",
+            expected: "the schedule (iterations, bend_init, bend_final, rot) the screening factorisations were built for",
         });
     }
     let mut best: Option<ScreeningCosts> = None;
     for start in turns(params) {
-        let mut f = ScreeningFitter::new(&source.basis, source_levels, params.rot);
-        let mut g = ScreeningFitter::new(&target.basis, target_levels, params.rot);
+        let mut f = ScreeningFitter::new(&source.basis, source_levels);
+        let mut g = ScreeningFitter::new(&target.basis, target_levels);
         let outcome = anneal::<f32>(source, target, params, &start, &mut f, params.bidirectional.then_some(&mut g))?;
         let costs = ScreeningCosts {
             bending_forward: f.bending(),
@@ -424,7 +425,6 @@ impl Fitter for ExactFitter<'_> {
 struct ScreeningFitter<'a> {
     basis: &'a TpsBasis,
     levels: &'a Screening,
-    rot: [f64; 3],
     /// Majorisation steps per annealing level.
     steps: usize,
     z: Option<Mat<f64>>,
@@ -432,8 +432,8 @@ struct ScreeningFitter<'a> {
 }
 
 impl<'a> ScreeningFitter<'a> {
-    fn new(basis: &'a TpsBasis, levels: &'a Screening, rot: [f64; 3]) -> Self {
-        Self { basis, levels, rot, steps: SCREENING_MM_STEPS, z: None, blended: Mat::zeros(basis.len(), 3) }
+    fn new(basis: &'a TpsBasis, levels: &'a Screening) -> Self {
+        Self { basis, levels, steps: SCREENING_MM_STEPS, z: None, blended: Mat::zeros(basis.len(), 3) }
     }
 
     fn bending(&self) -> f64 {
@@ -456,7 +456,7 @@ impl Fitter for ScreeningFitter<'_> {
                     self.blended[(i, k)] = w * t[k] + (1.0 - w) * f[k];
                 }
             }
-            let fit = self.levels.fit(self.basis, level, &self.blended, self.rot, warped);
+            let fit = self.levels.fit(self.basis, level, &self.blended, warped);
             self.z = Some(fit.z);
         }
         Ok(())

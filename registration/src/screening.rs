@@ -10,7 +10,7 @@
 //! one such step per annealing level stands in for the weighted fit.
 
 use faer::Mat;
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::DMatrix;
 
 use crate::error::RegistrationError;
 use crate::fit::{Regularization, TpsBasis};
@@ -21,6 +21,8 @@ use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, matmul, solve_sm
 #[derive(Debug, Clone)]
 pub struct Screening {
     levels: Vec<Level>,
+    /// The penalty on the linear part the levels were built for.
+    rot: [f64; 3],
 }
 
 #[derive(Debug, Clone)]
@@ -84,24 +86,20 @@ impl Screening {
                 Ok(Level { bend, chol, f, small_inv })
             })
             .collect::<Result<Vec<_>, RegistrationError>>()?;
-        Ok(Self { levels })
+        Ok(Self { levels, rot })
     }
 
-    /// Number of annealing levels.
+    /// Whether these factorisations are those of the schedule `bends` and penalty `rot`.
     #[must_use]
-    pub fn levels(&self) -> usize {
-        self.levels.len()
+    pub fn is_built_for(&self, bends: &[f64], rot: [f64; 3]) -> bool {
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(b.abs());
+        self.levels.len() == bends.len()
+            && self.levels.iter().zip(bends).all(|(l, &b)| close(l.bend, b))
+            && self.rot.iter().zip(rot).all(|(&a, b)| close(a, b))
     }
 
     /// The unweighted fit at `level` to targets `t` (N×3); writes `f(x_i)` to `warped`.
-    pub(crate) fn fit(
-        &self,
-        basis: &TpsBasis,
-        level: usize,
-        t: &Mat<f64>,
-        rot: [f64; 3],
-        warped: &mut [Point],
-    ) -> ScreenedFit {
+    pub(crate) fn fit(&self, basis: &TpsBasis, level: usize, t: &Mat<f64>, warped: &mut [Point]) -> ScreenedFit {
         let lv = &self.levels[level];
         let n = basis.len();
         let r = basis.affine_rank();
@@ -120,7 +118,7 @@ impl Screening {
             }
         }
         for k in 0..3 {
-            rhs[(r + 1 + k, k)] = rot[k];
+            rhs[(r + 1 + k, k)] = self.rot[k];
         }
         let sol = &lv.small_inv * rhs;
         let nu = Mat::from_fn(r, 3, |i, j| sol[(4 + i, j)]);
@@ -132,12 +130,7 @@ impl Screening {
         let mut g_nu = Mat::<f64>::zeros(n, 3);
         matmul(g_nu.as_mut(), basis.g().as_ref(), nu.as_ref(), 1.0, false);
         for (i, w) in warped.iter_mut().enumerate() {
-            let v = Vector3::new(t[(i, 0)], t[(i, 1)], t[(i, 2)]);
-            *w = [
-                v[0] + g_nu[(i, 0)] - lv.bend * a[(i, 0)],
-                v[1] + g_nu[(i, 1)] - lv.bend * a[(i, 1)],
-                v[2] + g_nu[(i, 2)] - lv.bend * a[(i, 2)],
-            ];
+            *w = [0, 1, 2].map(|k| t[(i, k)] + g_nu[(i, k)] - lv.bend * a[(i, k)]);
         }
         ScreenedFit { z }
     }
@@ -165,7 +158,7 @@ mod tests {
             let t = Mat::from_fn(n, 3, |i, j| y[i][j]);
             for (level, &bend) in bends.iter().enumerate() {
                 let mut warped = vec![[0.0; 3]; n];
-                let fast = screening.fit(&basis, level, &t, rot, &mut warped);
+                let fast = screening.fit(&basis, level, &t, &mut warped);
                 let exact = basis
                     .solve(t.clone(), None, &Regularization { bend, rot }, &mut crate::fit::Workspace::default())
                     .expect("exact");
