@@ -185,6 +185,14 @@ pub fn dot<T: Real>(a: &[T], b: &[T]) -> T {
     acc.iter().flatten().copied().sum::<T>() + tail
 }
 
+/// `y += alpha x`.
+#[inline]
+pub fn axpy<T: Real>(alpha: T, x: &[T], y: &mut [T]) {
+    for (yj, &xj) in y.iter_mut().zip(x) {
+        *yj = alpha.mul_add(xj, *yj);
+    }
+}
+
 /// `sum_i a_i`, vectorised.
 #[inline]
 #[must_use]

@@ -16,6 +16,7 @@ use crate::error::RegistrationError;
 use crate::fit::{Regularization, TpsBasis};
 use crate::kernel::Point;
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, matmul, solve_small};
+use crate::real::{axpy, dot};
 
 /// Precomputed factorisations of one point set for one annealing schedule.
 #[derive(Debug, Clone)]
@@ -100,6 +101,9 @@ impl Screening {
 
     /// The unweighted fit at `level` to targets `t` (N×3); writes `f(x_i)` to `warped`.
     pub(crate) fn fit(&self, basis: &TpsBasis, level: usize, t: &Mat<f64>, warped: &mut [Point]) -> ScreenedFit {
+        // Every product here has a side of at most 4 (the affine rank) or 3 (the axes):
+        // plain dot products and axpys over contiguous columns beat general matrix
+        // multiplication at these shapes.
         let lv = &self.levels[level];
         let n = basis.len();
         let r = basis.affine_rank();
@@ -109,28 +113,43 @@ impl Screening {
         let mut z32 = Mat::from_fn(m, 3, |i, j| t_hat[(r + i, j)] as f32);
         cholesky_solve_in_place(lv.chol.as_ref(), z32.as_mut());
         let mut z = Mat::from_fn(m, 3, |i, j| f64::from(z32[(i, j)]));
-        let mut top = t_hat.submatrix(0, 0, r, 3).to_owned();
-        matmul(top.as_mut(), basis.k_hat().submatrix(0, r, r, m), z.as_ref(), -1.0, true);
-        let mut rhs = DMatrix::<f64>::zeros(r + 4, 3);
-        for i in 0..r {
-            for j in 0..3 {
-                rhs[(i, j)] = top[(i, j)];
+        // The right-hand side [t^_1 - K^12 z0; 0; diag(rot)] of the dense system; K^ is
+        // symmetric, so row i of K^12 is column i of K^ below row r.
+        let mut rhs = [[0.0; 3]; 8];
+        for (i, row) in rhs.iter_mut().enumerate().take(r) {
+            let k_col = &basis.k_hat().col_as_slice(i)[r..];
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = t_hat[(i, j)] - dot(k_col, z.col_as_slice(j));
             }
         }
         for k in 0..3 {
-            rhs[(r + 1 + k, k)] = self.rot[k];
+            rhs[r + 1 + k][k] = self.rot[k];
         }
-        let sol = &lv.small_inv * rhs;
-        let nu = Mat::from_fn(r, 3, |i, j| sol[(4 + i, j)]);
-        matmul(z.as_mut(), lv.f.as_ref(), nu.as_ref(), 1.0, true);
+        // [d; nu] = small_inv rhs; only nu (rows 4..4+r) is needed.
+        let mut nu = [[0.0; 3]; 4];
+        for (l, row) in nu.iter_mut().enumerate().take(r) {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = (0..r + 4).map(|k| lv.small_inv[(4 + l, k)] * rhs[k][j]).sum();
+            }
+        }
+        for j in 0..3 {
+            for (l, row) in nu.iter().enumerate().take(r) {
+                axpy(row[j], lv.f.col_as_slice(l), z.col_as_slice_mut(j));
+            }
+        }
         let mut a = Mat::<f64>::zeros(n, 3);
         a.submatrix_mut(r, 0, m, 3).copy_from(&z);
         basis.q().apply_q(&mut a);
         // f(x_i) = t_i + r_i with the residual r = G nu - lambda a (unit weights).
-        let mut g_nu = Mat::<f64>::zeros(n, 3);
-        matmul(g_nu.as_mut(), basis.g().as_ref(), nu.as_ref(), 1.0, false);
+        let mut fx = t.clone();
+        for j in 0..3 {
+            axpy(-lv.bend, a.col_as_slice(j), fx.col_as_slice_mut(j));
+            for (l, row) in nu.iter().enumerate().take(r) {
+                axpy(row[j], basis.g().col_as_slice(l), fx.col_as_slice_mut(j));
+            }
+        }
         for (i, w) in warped.iter_mut().enumerate() {
-            *w = [0, 1, 2].map(|k| t[(i, k)] + g_nu[(i, k)] - lv.bend * a[(i, k)]);
+            *w = [fx[(i, 0)], fx[(i, 1)], fx[(i, 2)]];
         }
         ScreenedFit { z }
     }
