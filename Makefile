@@ -23,7 +23,7 @@ all: build
 setup:
 	@scripts/setup-venv.sh
 	@mkdir -p "$(CARGO_TARGET_DIR)"
-	@if [ ! -e target ]; then ln -s "$(CARGO_TARGET_DIR)" target; fi
+	@if [ -L target ] || [ ! -e target ]; then ln -sfn "$(CARGO_TARGET_DIR)" target; fi
 
 build: setup
 	$(CARGO) build --release -p lfd
@@ -38,11 +38,7 @@ test: setup
 ## reference: the committed fixtures are what the committed NumPy script writes
 reference: setup
 	$(PY) python/reference/tps_reference.py selftest
-	@tmp=$$(mktemp -d); \
-	$(PY) python/reference/tps_reference.py fixtures "$$tmp" >/dev/null; \
-	for f in tps_fit.json tps_rpm.json; do \
-	  cmp -s "$$tmp/$$f" registration/tests/fixtures/$$f || { echo "fixture $$f differs from what python/reference/tps_reference.py writes"; rm -rf "$$tmp"; exit 1; }; \
-	done; rm -rf "$$tmp"; echo "reference fixtures: up to date"
+	scripts/check-fixtures.sh $(PY)
 
 ## bench: criterion benchmarks, `lfd bench registration`, and the NumPy reference timing
 bench: build

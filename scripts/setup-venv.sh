@@ -4,7 +4,8 @@
 # The environment lives in a cache outside the checkout, keyed by the pinned
 # requirements and the interpreter version, so that every clone (and every CI run) on a
 # machine shares one 6 GB install; .venv is a link to it. Idempotent: a complete
-# environment is reused, an interrupted one is rebuilt.
+# environment is reused, an interrupted one (no .complete marker) is rebuilt. A venv
+# cannot be moved once made, so it is built in place, under a lock.
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -14,18 +15,22 @@ requirements="$root/python/requirements.txt"
 
 command -v "$python" >/dev/null || { echo "setup: $python not found; install Python 3.11 or set PYTHON" >&2; exit 1; }
 version=$("$python" -c 'import sys; print("%d.%d" % sys.version_info[:2])')
-key=$( (cat "$requirements"; echo "$version") | sha256sum | cut -c1-16)
+key=$( (grep -v '^[[:space:]]*\(#\|$\)' "$requirements"; echo "$version") | sha256sum | cut -c1-16)
 venv="$cache/venv-$key"
 
+mkdir -p "$cache"
+# One installer at a time per environment: clones and CI runs share the cache.
+exec 9>"$venv.lock"
+flock 9
 if [ ! -f "$venv/.complete" ]; then
     echo "setup: creating the Python environment in $venv (torch, pybullet, rerun-sdk: several minutes, about 6 GB)"
     rm -rf "$venv"
-    mkdir -p "$cache"
     "$python" -m venv "$venv"
     "$venv/bin/python" -m pip install --quiet --upgrade pip
     "$venv/bin/python" -m pip install --quiet -r "$requirements"
     touch "$venv/.complete"
 fi
+flock -u 9
 
 if [ -L "$root/.venv" ] || [ ! -e "$root/.venv" ]; then
     ln -sfn "$venv" "$root/.venv"

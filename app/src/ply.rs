@@ -369,8 +369,14 @@ pub fn to_bytes(cloud: &PointCloud) -> Vec<u8> {
 /// [`PlyError::ProbabilityOverflow`] when the cloud could not be read back faithfully
 /// (nothing is written then); [`PlyError::Io`] when a file step fails.
 pub fn write(path: &Path, cloud: &PointCloud) -> Result<(), PlyError> {
+    crate::output::write_atomic(path, &encode(cloud)?).map_err(io_error("cannot write the output file"))
+}
+
+/// The file form of `cloud` ([`to_bytes`]) after checking that it reads back as the same
+/// cloud.
+pub fn encode(cloud: &PointCloud) -> Result<Vec<u8>, PlyError> {
     validate(cloud)?;
-    crate::output::write_atomic(path, &to_bytes(cloud)).map_err(io_error("cannot write the output file"))
+    Ok(to_bytes(cloud))
 }
 
 /// The probabilities are stored as 32-bit floats, the usual width for PLY scalar

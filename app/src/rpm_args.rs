@@ -1,4 +1,4 @@
-//! Command-line parameters of TPS-RPM shared by `register`, `rank` and `bench`.
+//! Command-line parameters of TPS-RPM shared by `register` and `rank`.
 
 use lfd_registration::correspondence::OutlierModel;
 use lfd_registration::{RpmParams, Similarity};
@@ -43,7 +43,8 @@ pub struct RpmArgs {
     /// Expected fraction of outliers.
     #[arg(long, default_value_t = 0.2, value_parser = positive)]
     pub outlier_fraction: f64,
-    /// Sinkhorn normalisation iterations per annealing step.
+    /// Sinkhorn normalisation iterations per annealing step (of the exact registration;
+    /// the screening pass of `rank` warm-starts 5).
     #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub sinkhorn_iterations: u32,
     /// Fit the forward map only (default: forward and inverse together).

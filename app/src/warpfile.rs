@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, bail, ensure};
-use lfd_registration::Tps;
+use lfd_registration::{Registration, Tps};
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -27,9 +27,9 @@ pub struct WarpFile {
     pub linear: [[f64; 3]; 3],
     /// Translation.
     pub translation: [f64; 3],
-    /// `sum_d a_d^T K a_d` of this map (metres).
+    /// `sum_d a_d^T K a_d` of this map, in the clouds' units.
     pub bending_cost: f64,
-    /// RMS distance (metres) between mapped points and their (soft) targets.
+    /// RMS distance (clouds' units) between mapped points and their (soft) targets.
     pub residual: f64,
     /// Annealing iterations (0 for a fit to known correspondences).
     pub iterations: usize,
@@ -52,6 +52,16 @@ impl WarpFile {
             iterations,
             backward: backward.map(Box::new),
         }
+    }
+
+    /// Both maps of a registration, with their residuals.
+    pub fn from_registration(reg: &Registration) -> Self {
+        let backward = reg
+            .backward
+            .as_ref()
+            .zip(reg.residual_backward_m)
+            .map(|(g, residual)| Self::new(g, residual, reg.iterations, None));
+        Self::new(&reg.forward, reg.residual_m, reg.iterations, backward)
     }
 
     /// The map, after checking the file's consistency.
@@ -93,9 +103,13 @@ impl WarpFile {
         Ok(file)
     }
 
+    /// The file's bytes.
+    pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        Ok(serde_json::to_string_pretty(self)?.into_bytes())
+    }
+
     /// Writes the file atomically.
     pub fn write(&self, path: &Path) -> Result<()> {
-        let text = serde_json::to_string_pretty(self)?;
-        crate::output::write_atomic(path, text.as_bytes()).with_context(|| format!("writing warp {}", path.display()))
+        crate::output::write_atomic(path, &self.to_bytes()?).with_context(|| format!("writing warp {}", path.display()))
     }
 }

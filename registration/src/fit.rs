@@ -28,7 +28,7 @@ use crate::tps::Tps;
 
 /// Weights below this are raised to it: a point with zero weight still needs a finite
 /// `1 / w` in the solve, and points this light have no influence left to lose.
-pub const MIN_WEIGHT: f64 = 1e-9;
+pub(crate) const MIN_WEIGHT: f64 = 1e-9;
 /// Relative column norm below which the affine columns `[1, x]` count as dependent.
 const RANK_TOL: f64 = 1e-9;
 /// Relative singular value below which the small system counts as singular.
@@ -121,12 +121,13 @@ pub(crate) struct Solution {
 }
 
 impl TpsBasis {
-    /// Precomputes the basis of `points` (N ≥ 1, finite, pairwise distinct).
+    /// Precomputes the basis of `points` (at least 4, finite, pairwise distinct: the
+    /// affine part alone has 4 coefficients per axis).
     ///
     /// # Errors
     /// Non-finite coordinates, too few points, or points that coincide.
     pub fn new(points: &[Point], what: &'static str) -> Result<Self, RegistrationError> {
-        validate_points(points, what, 1)?;
+        validate_points(points, what, 4)?;
         let n = points.len();
         let kernel = kernel_matrix(points);
         check_distinct(points, &kernel, what)?;
@@ -165,12 +166,6 @@ impl TpsBasis {
         let mut g = g_hat.clone();
         q.apply_q(&mut g);
         Ok(Self { points: points.to_vec(), kernel, q, rank, r_p, k_hat, g, g_hat })
-    }
-
-    /// The control points.
-    #[must_use]
-    pub fn points(&self) -> &[Point] {
-        &self.points
     }
 
     /// Number of points N.
@@ -230,8 +225,11 @@ impl TpsBasis {
             if w.len() != self.len() {
                 return Err(RegistrationError::LengthMismatch { what: "weights", expected: self.len(), got: w.len() });
             }
-            if let Some(index) = w.iter().position(|v| !v.is_finite() || *v < 0.0) {
+            if let Some(index) = w.iter().position(|v| !v.is_finite()) {
                 return Err(RegistrationError::NotFinite { what: "weight", index });
+            }
+            if let Some(&value) = w.iter().find(|v| **v < 0.0) {
+                return Err(RegistrationError::InvalidParameter { name: "weight", value, expected: "weights >= 0" });
             }
         }
         reg.validate()?;
@@ -396,7 +394,7 @@ fn zip_add(a: &mut Mat<f64>, b: faer::MatRef<'_, f64>, alpha: f64) {
 ///
 /// # Errors
 /// [`RegistrationError::TooFewPoints`] or [`RegistrationError::NotFinite`].
-pub fn validate_points(points: &[Point], what: &'static str, min: usize) -> Result<(), RegistrationError> {
+pub(crate) fn validate_points(points: &[Point], what: &'static str, min: usize) -> Result<(), RegistrationError> {
     if points.len() < min {
         return Err(RegistrationError::TooFewPoints { what, got: points.len(), needed: min });
     }

@@ -20,8 +20,8 @@ impl UnitBox {
     /// The unit box of `points`.
     ///
     /// # Errors
-    /// [`RegistrationError::TooFewPoints`] for an empty cloud or one whose points all
-    /// coincide.
+    /// [`RegistrationError::TooFewPoints`] for an empty cloud,
+    /// [`RegistrationError::DuplicatePoints`] for one whose points all coincide.
     pub fn of(points: &[Point], what: &'static str) -> Result<Self, RegistrationError> {
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
@@ -32,8 +32,11 @@ impl UnitBox {
             }
         }
         let scale = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
-        if points.is_empty() || scale <= 0.0 {
-            return Err(RegistrationError::TooFewPoints { what, got: usize::from(!points.is_empty()), needed: 2 });
+        if points.is_empty() {
+            return Err(RegistrationError::TooFewPoints { what, got: 0, needed: 1 });
+        }
+        if scale <= 0.0 {
+            return Err(RegistrationError::DuplicatePoints { what, first: 0, second: 1, distance: 0.0 });
         }
         Ok(Self { center: [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])], scale })
     }

@@ -66,15 +66,6 @@ impl ClassProbabilities {
     pub fn row(&self, i: usize) -> &[f64] {
         &self.values[i * self.classes..(i + 1) * self.classes]
     }
-
-    /// The most probable class of each point.
-    #[must_use]
-    pub fn argmax(&self) -> Vec<usize> {
-        self.values
-            .chunks_exact(self.classes)
-            .map(|row| row.iter().enumerate().fold((0, f64::MIN), |b, (k, &v)| if v > b.1 { (k, v) } else { b }).0)
-            .collect()
-    }
 }
 
 /// How label distributions are compared.
@@ -122,10 +113,10 @@ pub fn dissimilarity_matrix(
     target: &ClassProbabilities,
     similarity: Similarity,
 ) -> Result<Vec<f64>, RegistrationError> {
-    if source.classes != target.classes {
+    if source.classes() != target.classes() {
         return Err(RegistrationError::ClassCountMismatch {
-            source_classes: source.classes,
-            target_classes: target.classes,
+            source_classes: source.classes(),
+            target_classes: target.classes(),
         });
     }
     let (n, m) = (source.len(), target.len());

@@ -9,7 +9,7 @@
 use rayon::prelude::*;
 
 use crate::error::RegistrationError;
-use crate::rpm::{Cloud, Registration, RpmParams, register, register_screening};
+use crate::rpm::{Cloud, Registration, RegistrationCosts, RpmParams, register, register_screening};
 use crate::screening::Screening;
 
 /// Parameters of a ranking.
@@ -94,6 +94,19 @@ pub struct RankEntry {
     pub exact: bool,
 }
 
+impl RankEntry {
+    fn new(source: usize, costs: &RegistrationCosts, appearance_weight: f64, exact: bool) -> Self {
+        Self {
+            source,
+            cost: costs.cost(appearance_weight),
+            bending_forward: costs.bending_forward,
+            bending_backward: costs.bending_backward,
+            appearance: costs.appearance,
+            exact,
+        }
+    }
+}
+
 /// The outcome of [`rank`].
 #[derive(Debug, Clone)]
 pub struct Ranking {
@@ -116,13 +129,13 @@ pub fn rank(target: &Candidate, sources: &[Candidate], params: &RankParams) -> R
         |index: usize| move |e: RegistrationError| RegistrationError::InSource { index, error: Box::new(e) };
     let mut order: Vec<RankEntry> = if params.top_k >= sources.len() {
         (0..sources.len())
-            .map(|source| RankEntry {
-                source,
-                cost: 0.0,
-                bending_forward: 0.0,
-                bending_backward: None,
-                appearance: None,
-                exact: false,
+            .map(|source| {
+                RankEntry::new(
+                    source,
+                    &RegistrationCosts { bending_forward: 0.0, bending_backward: None, appearance: None },
+                    0.0,
+                    false,
+                )
             })
             .collect()
     } else {
@@ -133,14 +146,7 @@ pub fn rank(target: &Candidate, sources: &[Candidate], params: &RankParams) -> R
             .map(|(i, s)| {
                 let c = register_screening(&s.cloud, &s.screening, &target.cloud, &target.screening, &screening)
                     .map_err(in_source(i))?;
-                Ok(RankEntry {
-                    source: i,
-                    cost: c.cost(params.exact.appearance_weight),
-                    bending_forward: c.bending_forward,
-                    bending_backward: c.bending_backward,
-                    appearance: c.appearance,
-                    exact: false,
-                })
+                Ok(RankEntry::new(i, &c, params.exact.appearance_weight, false))
             })
             .collect::<Result<Vec<_>, RegistrationError>>()?;
         screened.sort_by(|a, b| a.cost.total_cmp(&b.cost));
@@ -151,15 +157,12 @@ pub fn rank(target: &Candidate, sources: &[Candidate], params: &RankParams) -> R
         .par_iter()
         .map(|e| {
             let reg = register(&sources[e.source].cloud, &target.cloud, &params.exact).map_err(in_source(e.source))?;
-            let entry = RankEntry {
-                source: e.source,
-                cost: reg.cost(params.exact.appearance_weight),
+            let costs = RegistrationCosts {
                 bending_forward: reg.bending_forward,
                 bending_backward: reg.bending_backward,
                 appearance: reg.appearance,
-                exact: true,
             };
-            Ok((entry, reg))
+            Ok((RankEntry::new(e.source, &costs, params.exact.appearance_weight, true), reg))
         })
         .collect::<Result<Vec<_>, RegistrationError>>()?;
     exact.sort_by(|a, b| a.0.cost.total_cmp(&b.0.cost));

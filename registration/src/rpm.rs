@@ -152,7 +152,7 @@ impl RpmParams {
 
 /// `n` values from `a` to `b` evenly spaced in log scale (numpy's `geomspace`).
 #[must_use]
-pub fn log_space(a: f64, b: f64, n: usize) -> Vec<f64> {
+pub(crate) fn log_space(a: f64, b: f64, n: usize) -> Vec<f64> {
     match n {
         0 => Vec::new(),
         1 => vec![a],
@@ -256,7 +256,7 @@ pub struct Registration {
     /// Bending cost of `g` in the registration frame.
     pub bending_backward: Option<f64>,
     /// Appearance mismatch: the correspondence-weighted mean label dissimilarity
-    /// `sum m_ij delta_ij / sum m_ij`, when both clouds carry labels.
+    /// `sum m_ij delta_ij / sum m_ij`, when both clouds carry labels and the prior is on.
     pub appearance: Option<f64>,
     /// Weighted RMS distance (metres) between `f(x_i)` and the soft targets of the last
     /// iteration.
@@ -283,6 +283,22 @@ fn turns(params: &RpmParams) -> impl Iterator<Item = Matrix3<f64>> {
     })
 }
 
+/// Runs `run` from every starting rotation of [`RpmParams::turns`] and keeps the result
+/// of lowest cost (the first among equals).
+fn best_over_turns<R>(
+    params: &RpmParams,
+    mut run: impl FnMut(&Matrix3<f64>) -> Result<(R, f64), RegistrationError>,
+) -> Result<R, RegistrationError> {
+    let mut best: Option<(R, f64)> = None;
+    for start in turns(params) {
+        let (result, cost) = run(&start)?;
+        if best.as_ref().is_none_or(|b| cost < b.1) {
+            best = Some((result, cost));
+        }
+    }
+    best.map(|b| b.0).ok_or(RegistrationError::InvalidParameter { name: "turns", value: 0.0, expected: "at least 1" })
+}
+
 pub(crate) fn combined_cost(bf: f64, bg: Option<f64>, appearance: Option<f64>, appearance_weight: f64) -> f64 {
     bf + bg.unwrap_or(0.0) + appearance.map_or(0.0, |a| appearance_weight * a)
 }
@@ -295,11 +311,10 @@ pub fn register(source: &Cloud, target: &Cloud, params: &RpmParams) -> Result<Re
     params.validate()?;
     let bends = params.bends();
     let regs: Vec<Regularization> = bends.iter().map(|&bend| Regularization { bend, rot: params.rot }).collect();
-    let mut best: Option<Registration> = None;
-    for start in turns(params) {
+    best_over_turns(params, |start| {
         let mut f = ExactFitter::new(&source.basis, &regs);
         let mut g = ExactFitter::new(&target.basis, &regs);
-        let outcome = anneal::<f64>(source, target, params, &start, &mut f, params.bidirectional.then_some(&mut g))?;
+        let outcome = anneal::<f64>(source, target, params, start, &mut f, params.bidirectional.then_some(&mut g))?;
         let f_sol = f.last.ok_or(RegistrationError::InvalidParameter {
             name: "iterations",
             value: 0.0,
@@ -318,25 +333,23 @@ pub fn register(source: &Cloud, target: &Cloud, params: &RpmParams) -> Result<Re
             residual_backward_m: outcome.residual_backward.map(|r| r * source.frame.scale),
             iterations: params.iterations,
         };
-        if best.as_ref().is_none_or(|b| reg.cost(params.appearance_weight) < b.cost(params.appearance_weight)) {
-            best = Some(reg);
-        }
-    }
-    best.ok_or(RegistrationError::InvalidParameter { name: "turns", value: 0.0, expected: "at least 1" })
+        let cost = reg.cost(params.appearance_weight);
+        Ok((reg, cost))
+    })
 }
 
-/// Costs of a screening registration.
+/// The costs of a registration that ranking compares.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ScreeningCosts {
+pub struct RegistrationCosts {
     /// Bending cost of `f` (registration frame).
     pub bending_forward: f64,
     /// Bending cost of `g` (bidirectional only).
     pub bending_backward: Option<f64>,
-    /// Appearance mismatch, when both clouds carry labels.
+    /// Appearance mismatch, when both clouds carry labels and the prior is on.
     pub appearance: Option<f64>,
 }
 
-impl ScreeningCosts {
+impl RegistrationCosts {
     /// `bending(f) + bending(g) + appearance_weight * appearance`.
     #[must_use]
     pub fn cost(&self, appearance_weight: f64) -> f64 {
@@ -355,7 +368,7 @@ pub fn register_screening(
     target: &Cloud,
     target_levels: &Screening,
     params: &RpmParams,
-) -> Result<ScreeningCosts, RegistrationError> {
+) -> Result<RegistrationCosts, RegistrationError> {
     params.validate()?;
     let bends = params.bends();
     if !(source_levels.is_built_for(&bends, params.rot) && target_levels.is_built_for(&bends, params.rot)) {
@@ -365,21 +378,17 @@ pub fn register_screening(
             expected: "the schedule (iterations, bend_init, bend_final, rot) the screening factorisations were built for",
         });
     }
-    let mut best: Option<ScreeningCosts> = None;
-    for start in turns(params) {
+    best_over_turns(params, |start| {
         let mut f = ScreeningFitter::new(&source.basis, source_levels);
         let mut g = ScreeningFitter::new(&target.basis, target_levels);
-        let outcome = anneal::<f32>(source, target, params, &start, &mut f, params.bidirectional.then_some(&mut g))?;
-        let costs = ScreeningCosts {
+        let outcome = anneal::<f32>(source, target, params, start, &mut f, params.bidirectional.then_some(&mut g))?;
+        let costs = RegistrationCosts {
             bending_forward: f.bending(),
             bending_backward: params.bidirectional.then(|| g.bending()),
             appearance: outcome.appearance,
         };
-        if best.as_ref().is_none_or(|b| costs.cost(params.appearance_weight) < b.cost(params.appearance_weight)) {
-            best = Some(costs);
-        }
-    }
-    best.ok_or(RegistrationError::InvalidParameter { name: "turns", value: 0.0, expected: "at least 1" })
+        Ok((costs, costs.cost(params.appearance_weight)))
+    })
 }
 
 /// One side of the annealing loop: fits to weighted soft targets and reports `f(x_i)`.
@@ -425,15 +434,13 @@ impl Fitter for ExactFitter<'_> {
 struct ScreeningFitter<'a> {
     basis: &'a TpsBasis,
     levels: &'a Screening,
-    /// Majorisation steps per annealing level.
-    steps: usize,
     z: Option<Mat<f64>>,
     blended: Mat<f64>,
 }
 
 impl<'a> ScreeningFitter<'a> {
     fn new(basis: &'a TpsBasis, levels: &'a Screening) -> Self {
-        Self { basis, levels, steps: SCREENING_MM_STEPS, z: None, blended: Mat::zeros(basis.len(), 3) }
+        Self { basis, levels, z: None, blended: Mat::zeros(basis.len(), 3) }
     }
 
     fn bending(&self) -> f64 {
@@ -449,7 +456,7 @@ impl Fitter for ScreeningFitter<'_> {
         weights: &[f64],
         warped: &mut [Point],
     ) -> Result<(), RegistrationError> {
-        for _ in 0..self.steps {
+        for _ in 0..SCREENING_MM_STEPS {
             for (i, ((t, &w), f)) in targets.iter().zip(weights).zip(warped.iter()).enumerate() {
                 let w = w.min(1.0);
                 for k in 0..3 {

@@ -7,7 +7,7 @@
 //! solves. The weights of paper eq. 6 enter through the majorisation
 //! `w |f - ybar|^2 <= |f - (w ybar + (1 - w) f_prev)|^2 + const` (for `w <= 1`): an
 //! unweighted fit to the blended targets never increases the weighted objective, so
-//! one such step per annealing level stands in for the weighted fit.
+//! two such steps per annealing level stand in for the weighted fit.
 
 use faer::Mat;
 use nalgebra::DMatrix;

@@ -73,8 +73,8 @@ fn registration(args: &RegistrationArgs) -> Result<()> {
     times.sort_by(f64::total_cmp);
     let exact_ms = times[times.len() / 2] * 1e3;
 
-    // Screening pass: factorisations per cloud, then 10-iteration fits on all threads.
-    let params = RankParams::default();
+    // Screening pass: factorisations per cloud, then fits on all threads.
+    let params = RankParams { exact: exact.clone(), ..RankParams::default() };
     let t = Instant::now();
     let candidates: Vec<(Candidate, Candidate)> = clouds
         .par_iter()
@@ -115,7 +115,10 @@ fn registration(args: &RegistrationArgs) -> Result<()> {
             "exact bidirectional registration, {} iterations: {exact_ms:.2} ms per pair (median of {exact_pairs}, one thread)",
             args.iterations
         );
-        println!("screening pass, 10 iterations: {fits_per_s:.0} bidirectional fits/s on {threads} threads");
+        println!(
+            "screening pass, {} iterations: {fits_per_s:.0} bidirectional fits/s on {threads} threads",
+            params.screening_iterations
+        );
         println!("screening factorisations: {prepare_ms_per_cloud:.2} ms per cloud (one thread)");
         println!(
             "rank 1 target against {pairs} sources (prepare + screen + exact top {}): {rank_s:.3} s",

@@ -14,6 +14,7 @@ use nalgebra::{Matrix3, Matrix4, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::output::{poses_json, write_all_atomic};
 use crate::ply::{self, PointCloud};
 use crate::warpfile::WarpFile;
 
@@ -78,22 +79,34 @@ pub fn run(args: &Args) -> Result<()> {
     let grasp_error_m = (p - want).norm();
 
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let write_cloud = |name: &str, points: &[Point], labels: &[f64]| -> Result<PathBuf> {
-        let path = args.out.join(name);
-        let cloud =
-            PointCloud { points: points.to_vec(), colors: None, probabilities: Some((CLASSES, labels.to_vec())) };
-        ply::write(&path, &cloud).with_context(|| format!("writing {}", path.display()))?;
-        Ok(path)
+    let cloud = |points: &[Point], labels: &[f64]| {
+        ply::encode(&PointCloud {
+            points: points.to_vec(),
+            colors: None,
+            probabilities: Some((CLASSES, labels.to_vec())),
+        })
     };
-    let scene_path = write_cloud("test_scene.ply", &scene.points, &scene.labels)?;
-    let demo_path = write_cloud("best_demo.ply", &demos[best].points, &demos[best].labels)?;
-    let warped_path = write_cloud("warped_demo.ply", &reg.forward.eval_many(&demos[best].points), &demos[best].labels)?;
-    let warp_path = args.out.join("warp.json");
-    let backward =
-        reg.backward.as_ref().zip(reg.residual_backward_m).map(|(g, r)| WarpFile::new(g, r, reg.iterations, None));
-    WarpFile::new(&reg.forward, reg.residual_m, reg.iterations, backward).write(&warp_path)?;
-    let demo_traj = write_poses(&args.out.join("demo_trajectory.json"), &demos[best].trajectory)?;
-    let warped_traj = write_poses(&args.out.join("warped_trajectory.json"), &warped)?;
+    let paths: Vec<PathBuf> = [
+        "test_scene.ply",
+        "best_demo.ply",
+        "warped_demo.ply",
+        "warp.json",
+        "demo_trajectory.json",
+        "warped_trajectory.json",
+    ]
+    .iter()
+    .map(|name| args.out.join(name))
+    .collect();
+    let contents = vec![
+        cloud(&scene.points, &scene.labels)?,
+        cloud(&demos[best].points, &demos[best].labels)?,
+        cloud(&reg.forward.eval_many(&demos[best].points), &demos[best].labels)?,
+        WarpFile::from_registration(reg).to_bytes()?,
+        poses_json(&demos[best].trajectory)?,
+        poses_json(&warped)?,
+    ];
+    let files: Vec<(&Path, Vec<u8>)> = paths.iter().map(PathBuf::as_path).zip(contents).collect();
+    write_all_atomic(&files)?;
 
     println!("lfd demo: {} demonstrations of {CONFIGURATIONS} rope configurations, one new test scene", demos.len());
     println!("rank  demo  configuration  cost      pass");
@@ -120,7 +133,7 @@ pub fn run(args: &Args) -> Result<()> {
         reg.appearance.unwrap_or(0.0)
     );
     println!("warped grasp lands {:.1} mm from where the scene's rope must be grasped", grasp_error_m * 1e3);
-    for path in [scene_path, demo_path, warped_path, warp_path, demo_traj, warped_traj] {
+    for path in &paths {
         println!("  wrote {}", path.display());
     }
     println!("done in {:.2} s", start.elapsed().as_secs_f64());
@@ -172,12 +185,4 @@ fn demo(rng: &mut ChaCha8Rng, base: &[Point]) -> Demo {
         above(0.10, place),
     ];
     Demo { points, labels, trajectory }
-}
-
-fn write_poses(path: &Path, poses: &[Matrix4<f64>]) -> Result<PathBuf> {
-    let rows: Vec<[[f64; 4]; 4]> =
-        poses.iter().map(|m| std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))).collect();
-    crate::output::write_atomic(path, serde_json::to_string_pretty(&rows)?.as_bytes())
-        .with_context(|| format!("writing {}", path.display()))?;
-    Ok(path.to_path_buf())
 }

@@ -16,7 +16,8 @@ pub struct Args {
     pub source: PathBuf,
     /// Target cloud (PLY), as many points as SOURCE.
     pub target: PathBuf,
-    /// Bending coefficient lambda (> 0; small values interpolate).
+    /// Bending coefficient lambda (> 0; small values interpolate). Unlike `register`, the
+    /// fit works in the clouds' own units, so lambda and the penalty scale with them.
     #[arg(long, value_parser = positive)]
     pub bend: f64,
     /// Penalty on the linear part's deviation from the identity, per input axis: one
@@ -64,13 +65,13 @@ pub fn run(args: &Args) -> Result<()> {
             "affine_rank": basis.affine_rank(),
             "bending_cost": file.bending_cost,
             "residual": residual,
-            "out": args.out,
+            "out": args.out.display().to_string(),
             "seconds": seconds,
         });
         println!("{summary}");
     } else {
         println!(
-            "fitted {} points: bending cost {:.6}, RMS residual {:.3e} m -> {}",
+            "fitted {} points: bending cost {:.6}, RMS residual {:.3e} (clouds' units) -> {}",
             source.points.len(),
             file.bending_cost,
             residual,

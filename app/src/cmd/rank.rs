@@ -66,7 +66,7 @@ pub fn run(args: &Args) -> Result<()> {
             .map(|(k, e)| {
                 serde_json::json!({
                     "rank": k + 1,
-                    "source": args.sources[e.source],
+                    "source": args.sources[e.source].display().to_string(),
                     "cost": e.cost,
                     "bending_forward": e.bending_forward,
                     "bending_backward": e.bending_backward,
@@ -76,7 +76,7 @@ pub fn run(args: &Args) -> Result<()> {
             })
             .collect();
         let summary = serde_json::json!({
-            "target": args.target,
+            "target": args.target.display().to_string(),
             "sources": args.sources.len(),
             "ranking": entries,
             "seconds": seconds,

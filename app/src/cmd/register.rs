@@ -1,12 +1,13 @@
 //! `lfd register`: TPS-RPM between two clouds (paper eq. 4-8).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
 use lfd_registration::register;
 
 use crate::cloud_io::load;
+use crate::output::write_all_atomic;
 use crate::ply::{self, PointCloud};
 use crate::rpm_args::{PriorArg, RpmArgs};
 use crate::warpfile::WarpFile;
@@ -44,24 +45,23 @@ pub fn run(args: &Args) -> Result<()> {
     let params = args.rpm.params();
     let reg = register(&source.cloud, &target.cloud, &params)
         .with_context(|| format!("registering {} to {}", args.source.display(), args.target.display()))?;
+    // Both outputs are written together: a failure leaves neither (and no old file)
+    // changed.
+    let mut outputs: Vec<(&Path, Vec<u8>)> = Vec::new();
     if let Some(path) = &args.out {
-        let backward = reg
-            .backward
-            .as_ref()
-            .zip(reg.residual_backward_m)
-            .map(|(g, residual)| WarpFile::new(g, residual, reg.iterations, None));
-        WarpFile::new(&reg.forward, reg.residual_m, reg.iterations, backward).write(path)?;
+        outputs.push((path, WarpFile::from_registration(&reg).to_bytes()?));
     }
     if let Some(path) = &args.warped {
         let warped = PointCloud { points: reg.forward.eval_many(&source.file.points), ..source.file.clone() };
-        ply::write(path, &warped).with_context(|| format!("writing warped cloud {}", path.display()))?;
+        outputs.push((path, ply::encode(&warped).with_context(|| format!("warped cloud {}", path.display()))?));
     }
+    write_all_atomic(&outputs)?;
     let seconds = start.elapsed().as_secs_f64();
     let cost = reg.cost(args.rpm.appearance_weight);
     if args.json {
         let summary = serde_json::json!({
-            "source": args.source,
-            "target": args.target,
+            "source": args.source.display().to_string(),
+            "target": args.target.display().to_string(),
             "points": {"source": source.cloud.len(), "target": target.cloud.len()},
             "bidirectional": !args.rpm.one_way,
             "prior": prior_used.then_some(match args.rpm.prior { PriorArg::Kl => "kl", _ => "histogram" }),
@@ -71,8 +71,8 @@ pub fn run(args: &Args) -> Result<()> {
             "appearance": reg.appearance,
             "cost": cost,
             "residual_m": reg.residual_m,
-            "out": args.out,
-            "warped": args.warped,
+            "out": args.out.as_ref().map(|p| p.display().to_string()),
+            "warped": args.warped.as_ref().map(|p| p.display().to_string()),
             "seconds": seconds,
         });
         println!("{summary}");
@@ -93,7 +93,7 @@ pub fn run(args: &Args) -> Result<()> {
         if let Some(a) = reg.appearance {
             println!("  appearance mismatch: {a:.4}");
         }
-        println!("  cost: {cost:.6}   RMS residual: {:.4} m", reg.residual_m);
+        println!("  cost: {cost:.6}   RMS residual: {:.4} (clouds' units)", reg.residual_m);
     }
     Ok(())
 }

@@ -51,10 +51,7 @@ pub fn run(args: &Args) -> Result<()> {
             std::fs::read_to_string(&args.input).with_context(|| format!("reading poses {}", args.input.display()))?;
         let poses = parse_poses(&text).with_context(|| format!("poses {}", args.input.display()))?;
         let warped = warp_trajectory(&map, &poses).with_context(|| format!("poses {}", args.input.display()))?;
-        let rows: Vec<[[f64; 4]; 4]> =
-            warped.iter().map(|m| std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))).collect();
-        let text = serde_json::to_string_pretty(&rows)?;
-        crate::output::write_atomic(&args.output, text.as_bytes())
+        crate::output::write_atomic(&args.output, &crate::output::poses_json(&warped)?)
             .with_context(|| format!("writing poses {}", args.output.display()))?;
         println!("warped {} poses -> {}", warped.len(), args.output.display());
     } else {
