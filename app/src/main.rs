@@ -13,6 +13,7 @@ mod cmd;
 mod output;
 mod ply;
 mod rpm_args;
+mod svg;
 mod warpfile;
 
 use std::process::ExitCode;

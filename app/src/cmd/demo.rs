@@ -16,6 +16,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::output::{poses_json, write_all_atomic};
 use crate::ply::{self, PointCloud};
+use crate::svg::{Layer, top_view};
 use crate::warpfile::WarpFile;
 
 /// Arguments of `lfd demo`.
@@ -93,6 +94,7 @@ pub fn run(args: &Args) -> Result<()> {
         "warp.json",
         "demo_trajectory.json",
         "warped_trajectory.json",
+        "top_view.svg",
     ]
     .iter()
     .map(|name| args.out.join(name))
@@ -104,6 +106,7 @@ pub fn run(args: &Args) -> Result<()> {
         WarpFile::from_registration(reg).to_bytes()?,
         poses_json(&demos[best].trajectory)?,
         poses_json(&warped)?,
+        picture(&scene, &demos[best], &reg.forward.eval_many(&demos[best].points), &warped).into_bytes(),
     ];
     let files: Vec<(&Path, Vec<u8>)> = paths.iter().map(PathBuf::as_path).zip(contents).collect();
     write_all_atomic(&files)?;
@@ -142,6 +145,35 @@ pub fn run(args: &Args) -> Result<()> {
 
 fn grasp_index() -> usize {
     (GRASP_AT * (POINTS - 1) as f64).round() as usize
+}
+
+/// Top view: the scene coloured by label, the chosen demo before (grey) and after
+/// (red rings) warping, and both trajectories.
+fn picture(scene: &Demo, demo: &Demo, warped_points: &[Point], warped: &[Matrix4<f64>]) -> String {
+    let label_color = |labels: &[f64]| -> Vec<&'static str> {
+        labels.chunks_exact(CLASSES).map(|p| if p[0] > p[2] { "#00a0a0" } else { "#e0b000" }).collect()
+    };
+    let positions =
+        |poses: &[Matrix4<f64>]| -> Vec<Point> { poses.iter().map(|m| [m[(0, 3)], m[(1, 3)], m[(2, 3)]]).collect() };
+    let layers = [
+        Layer::Points { points: &demo.points, colors: vec!["#b0b0b0"; demo.points.len()], radius: 3.0, hollow: false },
+        Layer::Path { points: positions(&demo.trajectory), color: "#808080" },
+        Layer::Points { points: &scene.points, colors: label_color(&scene.labels), radius: 4.0, hollow: false },
+        Layer::Points {
+            points: warped_points,
+            colors: vec!["#d02020"; warped_points.len()],
+            radius: 4.0,
+            hollow: true,
+        },
+        Layer::Path { points: positions(warped), color: "#d02020" },
+    ];
+    let legend = [
+        ("#00a0a0", "test scene: endpoint"),
+        ("#e0b000", "test scene: regular"),
+        ("#b0b0b0", "chosen demo and its gripper path"),
+        ("#d02020", "demo warped into the scene, and the warped gripper path"),
+    ];
+    top_view(&layers, &legend, 640.0)
 }
 
 /// Height of the tool frame above the rope's centre line when grasping.
