@@ -44,7 +44,7 @@ pub fn top_view(layers: &[Layer<'_>], legend: &[(&str, &str)], width_px: f64) ->
                 }
             }
             Layer::Path { points, color } => {
-                let d: Vec<String> = points.iter().map(|p| map(p)).map(|(x, y)| format!("{x:.1},{y:.1}")).collect();
+                let d: Vec<String> = points.iter().map(&map).map(|(x, y)| format!("{x:.1},{y:.1}")).collect();
                 let _ = writeln!(
                     svg,
                     "<polyline points=\"{}\" fill=\"none\" stroke=\"{color}\" stroke-width=\"2\"/>",
