@@ -27,7 +27,8 @@ pub struct RpmArgs {
     /// Bending coefficient lambda at the last iteration.
     #[arg(long, default_value_t = 0.001, value_parser = positive)]
     pub bend_final: f64,
-    /// Correspondence radius at the first iteration (log-spaced to --radius-final).
+    /// Correspondence radius at the first iteration (log-spaced to --radius-final), in the
+    /// registration frame where each cloud is scaled to fit a unit box.
     #[arg(long, default_value_t = 0.1, value_parser = positive)]
     pub radius_init: f64,
     /// Correspondence radius at the last iteration.
