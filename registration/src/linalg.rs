@@ -190,8 +190,8 @@ impl Householder {
     }
 }
 
-/// Solves the small dense system `A X = B` by an SVD after scaling each row to unit
-/// maximum; returns `None` when the scaled matrix is singular to `rel_tol`.
+/// Solves the small dense system `A X = B` by LU with full pivoting after scaling each
+/// row to unit maximum; returns `None` when the scaled matrix is singular to `rel_tol`.
 pub fn solve_small(a: &DMatrix<f64>, b: &DMatrix<f64>, rel_tol: f64) -> Option<DMatrix<f64>> {
     let mut a = a.clone();
     let mut b = b.clone();
@@ -203,10 +203,15 @@ pub fn solve_small(a: &DMatrix<f64>, b: &DMatrix<f64>, rel_tol: f64) -> Option<D
         a.row_mut(i).scale_mut(1.0 / s);
         b.row_mut(i).scale_mut(1.0 / s);
     }
-    let svd = a.svd(true, true);
-    let max = svd.singular_values.max();
-    if svd.singular_values.min() <= rel_tol * max {
+    // Full pivoting orders the pivots by size, so the last one against the first is a
+    // rank test; after the row scaling above it tracks the singular values closely
+    // enough for systems of at most 8 unknowns.
+    let lu = a.full_piv_lu();
+    let u = lu.u();
+    let pivots: Vec<f64> = (0..u.nrows().min(u.ncols())).map(|i| u[(i, i)].abs()).collect();
+    let max = pivots.iter().copied().fold(0.0, f64::max);
+    if pivots.iter().any(|&p| p <= rel_tol * max) {
         return None;
     }
-    svd.solve(&b, 0.0).ok()
+    lu.solve(&b)
 }
