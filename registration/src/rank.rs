@@ -122,13 +122,53 @@ pub struct Ranking {
 /// [`RegistrationError::InSource`] naming the first source that failed, or invalid
 /// parameters. An empty `sources` gives [`RegistrationError::TooFewPoints`].
 pub fn rank(target: &Candidate, sources: &[Candidate], params: &RankParams) -> Result<Ranking, RegistrationError> {
-    if sources.is_empty() {
+    let screening = params.screening();
+    rank_with(
+        target,
+        sources.len(),
+        |i| &sources[i].cloud,
+        |i| register_screening(&sources[i].cloud, &sources[i].screening, &target.cloud, &target.screening, &screening),
+        params,
+    )
+}
+
+/// [`rank`] for sources that are ranked once: each source's screening factorisations
+/// are made right before its screening fit and dropped after it, so they are still in
+/// cache when used and their memory serves the next source.
+///
+/// # Errors
+/// As [`rank`].
+pub fn rank_clouds(target: &Candidate, sources: &[Cloud], params: &RankParams) -> Result<Ranking, RegistrationError> {
+    let screening = params.screening();
+    let bends = screening.bends();
+    rank_with(
+        target,
+        sources.len(),
+        |i| &sources[i],
+        |i| {
+            let levels = Screening::new(sources[i].basis(), &bends, screening.rot)?;
+            register_screening(&sources[i], &levels, &target.cloud, &target.screening, &screening)
+        },
+        params,
+    )
+}
+
+/// The two passes of a ranking over `n` sources: `screen(i)` scores source `i`, and the
+/// best `top_k` of `cloud(i)` are registered exactly.
+fn rank_with<'a>(
+    target: &Candidate,
+    n: usize,
+    cloud: impl Fn(usize) -> &'a Cloud + Sync,
+    screen: impl Fn(usize) -> Result<RegistrationCosts, RegistrationError> + Sync,
+    params: &RankParams,
+) -> Result<Ranking, RegistrationError> {
+    if n == 0 {
         return Err(RegistrationError::TooFewPoints { what: "source list", got: 0, needed: 1 });
     }
     let in_source =
         |index: usize| move |e: RegistrationError| RegistrationError::InSource { index, error: Box::new(e) };
-    let mut order: Vec<RankEntry> = if params.top_k >= sources.len() {
-        (0..sources.len())
+    let mut order: Vec<RankEntry> = if params.top_k >= n {
+        (0..n)
             .map(|source| {
                 RankEntry::new(
                     source,
@@ -139,24 +179,18 @@ pub fn rank(target: &Candidate, sources: &[Candidate], params: &RankParams) -> R
             })
             .collect()
     } else {
-        let screening = params.screening();
-        let mut screened = sources
-            .par_iter()
-            .enumerate()
-            .map(|(i, s)| {
-                let c = register_screening(&s.cloud, &s.screening, &target.cloud, &target.screening, &screening)
-                    .map_err(in_source(i))?;
-                Ok(RankEntry::new(i, &c, params.exact.appearance_weight, false))
-            })
+        let mut screened = (0..n)
+            .into_par_iter()
+            .map(|i| Ok(RankEntry::new(i, &screen(i).map_err(in_source(i))?, params.exact.appearance_weight, false)))
             .collect::<Result<Vec<_>, RegistrationError>>()?;
         screened.sort_by(|a, b| a.cost.total_cmp(&b.cost));
         screened
     };
-    let k = params.top_k.clamp(1, sources.len());
+    let k = params.top_k.clamp(1, n);
     let mut exact = order[..k]
         .par_iter()
         .map(|e| {
-            let reg = register(&sources[e.source].cloud, &target.cloud, &params.exact).map_err(in_source(e.source))?;
+            let reg = register(cloud(e.source), &target.cloud, &params.exact).map_err(in_source(e.source))?;
             let costs = RegistrationCosts {
                 bending_forward: reg.bending_forward,
                 bending_backward: reg.bending_backward,

@@ -2,7 +2,7 @@
 //! picks the winner that exact registration of every source picks.
 
 use lfd_registration::synthetic::{SmoothWarp, rope, rope_pair};
-use lfd_registration::{Candidate, Cloud, RankParams, RegistrationError, rank};
+use lfd_registration::{Candidate, Cloud, RankParams, RegistrationError, rank, rank_clouds};
 use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -85,4 +85,8 @@ fn ranking_orders_by_cost_and_reports_bad_sources() {
     let exact: Vec<f64> = ranking.entries.iter().filter(|e| e.exact).map(|e| e.cost).collect();
     assert!(exact.windows(2).all(|w| w[0] <= w[1]), "exact costs ascend: {exact:?}");
     assert!(matches!(rank(&target, &[], &params), Err(RegistrationError::TooFewPoints { .. })));
+    // Preparing each source on the fly gives the same ranking.
+    let clouds: Vec<Cloud> = sources.iter().map(|c| c.cloud().clone()).collect();
+    let once = rank_clouds(&target, &clouds, &params).expect("rank_clouds");
+    assert_eq!(once.entries, ranking.entries);
 }

@@ -5,7 +5,7 @@ use std::time::Instant;
 use anyhow::Result;
 use lfd_registration::rpm::register_screening;
 use lfd_registration::synthetic::rope_pair;
-use lfd_registration::{Candidate, Cloud, RankParams, RpmParams, rank, register};
+use lfd_registration::{Candidate, Cloud, RankParams, RpmParams, rank_clouds, register};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -90,11 +90,10 @@ fn registration(args: &RegistrationArgs) -> Result<()> {
     let fits_per_s = pairs as f64 / t.elapsed().as_secs_f64();
 
     // Ranking: one target against every source, from clouds to the ranking.
+    let sources: Vec<Cloud> = clouds.iter().map(|(x, _)| x.clone()).collect();
     let t = Instant::now();
     let target = Candidate::new(clouds[0].1.clone(), &params)?;
-    let sources: Vec<Candidate> =
-        clouds.par_iter().map(|(x, _)| Candidate::new(x.clone(), &params)).collect::<Result<_, _>>()?;
-    rank(&target, &sources, &params)?;
+    rank_clouds(&target, &sources, &params)?;
     let rank_s = t.elapsed().as_secs_f64();
 
     if args.json {

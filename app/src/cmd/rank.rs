@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use lfd_registration::{Candidate, RankParams, rank};
+use lfd_registration::{Candidate, RankParams, rank_clouds};
 use rayon::prelude::*;
 
 use crate::cloud_io::load;
@@ -44,14 +44,12 @@ pub fn run(args: &Args) -> Result<()> {
         ..RankParams::default()
     };
     let use_labels = args.rpm.prior != PriorArg::None;
-    let prepare = |path: &PathBuf, what: &'static str| -> Result<Candidate> {
-        let loaded = load(path, what, use_labels)?;
-        Candidate::new(loaded.cloud, &params).with_context(|| format!("{what} {}", path.display()))
-    };
-    let target = prepare(&args.target, "target")?;
-    let sources = args.sources.par_iter().map(|p| prepare(p, "source")).collect::<Result<Vec<_>>>()?;
+    let loaded = load(&args.target, "target", use_labels)?;
+    let target = Candidate::new(loaded.cloud, &params).with_context(|| format!("target {}", args.target.display()))?;
+    let sources =
+        args.sources.par_iter().map(|p| Ok(load(p, "source", use_labels)?.cloud)).collect::<Result<Vec<_>>>()?;
     let prepared = start.elapsed().as_secs_f64();
-    let ranking = rank(&target, &sources, &params).map_err(|e| match e {
+    let ranking = rank_clouds(&target, &sources, &params).map_err(|e| match e {
         lfd_registration::RegistrationError::InSource { index, error } => {
             anyhow::anyhow!("source {}: {error}", args.sources[index].display())
         }
@@ -80,7 +78,7 @@ pub fn run(args: &Args) -> Result<()> {
             "sources": args.sources.len(),
             "ranking": entries,
             "seconds": seconds,
-            "seconds_loading": prepared,
+            "seconds_reading": prepared,
         });
         println!("{summary}");
     } else {
@@ -98,7 +96,7 @@ pub fn run(args: &Args) -> Result<()> {
                 args.sources[e.source].display()
             );
         }
-        println!("{} sources ranked in {:.3} s ({:.3} s loading and preparing)", sources.len(), seconds, prepared);
+        println!("{} sources ranked in {:.3} s ({:.3} s reading)", sources.len(), seconds, prepared);
     }
     Ok(())
 }
