@@ -37,6 +37,81 @@ pub fn matmul(dst: MatMut<'_, f64>, lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>, 
     faer::linalg::matmul::matmul(dst, accum, lhs, rhs, alpha, Par::Seq);
 }
 
+/// `dst = lhs * rhs` in `f32`.
+pub fn matmul32(dst: MatMut<'_, f32>, lhs: MatRef<'_, f32>, rhs: MatRef<'_, f32>) {
+    faer::linalg::matmul::matmul(dst, Accum::Replace, lhs, rhs, 1.0f32, Par::Seq);
+}
+
+/// The tridiagonal form `A = Q T Q^T` of a symmetric matrix (lower triangle read):
+/// `Q` explicit, and the diagonal and subdiagonal of `T`.
+pub fn tridiagonalize(a: MatRef<'_, f64>) -> (Mat<f64>, Vec<f64>, Vec<f64>) {
+    use faer::linalg::{evd::tridiag, householder, qr::no_pivoting::factor::recommended_block_size};
+    let n = a.nrows();
+    let mut t = Mat::<f64>::zeros(n, n);
+    t.copy_from_triangular_lower(a);
+    let mut q = Mat::<f64>::identity(n, n);
+    if n < 2 {
+        let diag = (0..n).map(|i| t[(i, i)]).collect();
+        return (q, diag, Vec::new());
+    }
+    let bs = recommended_block_size::<f64>(n, n);
+    let mut h = Mat::<f64>::zeros(bs, n - 1);
+    let mut buf = dyn_stack::MemBuffer::new(
+        tridiag::tridiag_in_place_scratch::<f64>(n, Par::Seq, Spec::default())
+            .or(householder::apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(n - 1, bs, n)),
+    );
+    let stack = dyn_stack::MemStack::new(&mut buf);
+    tridiag::tridiag_in_place(t.as_mut(), h.as_mut(), Par::Seq, stack, Spec::default());
+    let stack = dyn_stack::MemStack::new(&mut buf);
+    householder::apply_block_householder_sequence_on_the_left_in_place_with_conj(
+        t.submatrix(1, 0, n - 1, n - 1),
+        h.as_ref(),
+        faer::Conj::No,
+        q.as_mut().subrows_mut(1, n - 1),
+        Par::Seq,
+        stack,
+    );
+    let diag = (0..n).map(|i| t[(i, i)]).collect();
+    let offdiag = (0..n - 1).map(|i| t[(i + 1, i)]).collect();
+    (q, diag, offdiag)
+}
+
+/// `T + shift I = L D L^T` for a symmetric tridiagonal `T` (diagonal `d`, subdiagonal
+/// `e`): the subdiagonal of `L` and `1 / D`, or `None` when a pivot is not positive.
+pub fn ldlt_tridiagonal(d: &[f64], e: &[f64], shift: f64) -> Option<(Vec<f64>, Vec<f64>)> {
+    let n = d.len();
+    let mut l = vec![0.0; n];
+    let mut inv_d = vec![0.0; n];
+    let mut prev = 0.0;
+    for i in 0..n {
+        let mut di = d[i] + shift;
+        if i > 0 {
+            l[i] = e[i - 1] * prev;
+            di -= l[i] * e[i - 1];
+        }
+        if di.is_nan() || di <= 0.0 {
+            return None;
+        }
+        inv_d[i] = 1.0 / di;
+        prev = inv_d[i];
+    }
+    Some((l, inv_d))
+}
+
+/// Solves `L D L^T x = b` in place with the factors of [`ldlt_tridiagonal`].
+pub fn solve_tridiagonal(l: &[f64], inv_d: &[f64], b: &mut [f64]) {
+    let n = b.len();
+    for i in 1..n {
+        b[i] -= l[i] * b[i - 1];
+    }
+    for (bi, &s) in b.iter_mut().zip(inv_d) {
+        *bi *= s;
+    }
+    for i in (0..n.saturating_sub(1)).rev() {
+        b[i] -= l[i + 1] * b[i + 1];
+    }
+}
+
 /// An orthogonal `Q = H_0 H_1 ... H_{r-1}` (N×N) stored as `r` Householder reflectors
 /// `H_k = I - tau_k v_k v_k^T`, `v_k` zero above row `k`.
 #[derive(Debug, Clone)]

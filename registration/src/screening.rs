@@ -2,9 +2,10 @@
 //! once per point set.
 //!
 //! With unit weights the system matrix of a fit is `K^22 + lambda I` for a fixed
-//! annealing schedule, so its Cholesky factor and the dense system of the side
-//! conditions are computed once per point set and level; a fit is then two triangular
-//! solves. The weights of paper eq. 6 enter through the majorisation
+//! annealing schedule. One tridiagonal form `K^22 = Q T Q^T` per point set serves every
+//! level: `(K^22 + lambda I)^-1 = Q (T + lambda I)^-1 Q^T`, a tridiagonal solve between
+//! two products with `Q`; the dense system of the side conditions is computed once per
+//! level. The weights of paper eq. 6 enter through the majorisation
 //! `w |f - ybar|^2 <= |f - (w ybar + (1 - w) f_prev)|^2 + const` (for `w <= 1`): an
 //! unweighted fit to the blended targets never increases the weighted objective, so
 //! two such steps per annealing level stand in for the weighted fit.
@@ -15,13 +16,17 @@ use nalgebra::DMatrix;
 use crate::error::RegistrationError;
 use crate::fit::{Regularization, TpsBasis};
 use crate::kernel::Point;
-use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, matmul, solve_small};
+use crate::linalg::{ldlt_tridiagonal, matmul, matmul32, solve_small, solve_tridiagonal, tridiagonalize};
 use crate::real::{axpy, dot};
 
 /// Precomputed factorisations of one point set for one annealing schedule.
 #[derive(Debug, Clone)]
 pub struct Screening {
     levels: Vec<Level>,
+    /// `Q` of the tridiagonal form `K^22 = Q T Q^T`, in `f32`: the screening pass
+    /// streams it twice per fit, and half the bytes is what counts once a library of
+    /// them no longer fits in cache.
+    q: Mat<f32>,
     /// The penalty on the linear part the levels were built for.
     rot: [f64; 3],
 }
@@ -29,10 +34,10 @@ pub struct Screening {
 #[derive(Debug, Clone)]
 struct Level {
     bend: f64,
-    /// Cholesky factor of `K^22 + lambda I`, computed in `f64` and kept in `f32`: the
-    /// screening pass streams one factor per fit, and half the bytes is what counts
-    /// when a library of factors no longer fits in cache.
-    chol: Mat<f32>,
+    /// `T + lambda I = L D L^T`: the subdiagonal of `L`.
+    l: Vec<f64>,
+    /// ... and `1 / D`.
+    inv_d: Vec<f64>,
     /// `(K^22 + lambda I)^-1 G^_2`.
     f: Mat<f64>,
     /// Inverse of the dense system in `[d; nu]`.
@@ -54,28 +59,26 @@ impl Screening {
     pub fn new(basis: &TpsBasis, bends: &[f64], rot: [f64; 3]) -> Result<Self, RegistrationError> {
         let r = basis.affine_rank();
         let m = basis.len() - r;
-        let mut work = Mat::<f64>::zeros(m, m);
+        let (q, diag, offdiag) = tridiagonalize(basis.k_hat().submatrix(r, r, m, m));
+        // W = Q^T G^_2, shared by every level's F = Q (T + lambda)^-1 W.
+        let mut w = Mat::<f64>::zeros(m, r);
+        matmul(w.as_mut(), q.transpose(), basis.g_hat().submatrix(r, 0, m, r), 1.0, false);
         let levels = bends
             .iter()
             .map(|&bend| {
                 let reg = Regularization { bend, rot };
-                work.copy_from(basis.k_hat().submatrix(r, r, m, m));
-                for i in 0..m {
-                    work[(i, i)] += bend;
+                let (l, inv_d) =
+                    ldlt_tridiagonal(&diag, &offdiag, bend).ok_or(RegistrationError::InvalidParameter {
+                        name: "bend",
+                        value: bend,
+                        expected: "a value for which the regularised kernel is positive definite",
+                    })?;
+                let mut tw = w.clone();
+                for j in 0..r {
+                    solve_tridiagonal(&l, &inv_d, tw.col_as_slice_mut(j));
                 }
-                cholesky_in_place(&mut work).map_err(|_| RegistrationError::InvalidParameter {
-                    name: "bend",
-                    value: bend,
-                    expected: "a value for which the regularised kernel is positive definite",
-                })?;
-                let mut f = basis.g_hat().submatrix(r, 0, m, r).to_owned();
-                cholesky_solve_in_place(work.as_ref(), f.as_mut());
-                let mut chol = Mat::<f32>::zeros(m, m);
-                for j in 0..m {
-                    for (d, &v) in chol.col_as_slice_mut(j)[j..].iter_mut().zip(&work.col_as_slice(j)[j..]) {
-                        *d = v as f32;
-                    }
-                }
+                let mut f = Mat::<f64>::zeros(m, r);
+                matmul(f.as_mut(), q.as_ref(), tw.as_ref(), 1.0, false);
                 // [0 | F] in the layout that `small_system` expects: columns 3.. hold F.
                 let mut zf = Mat::<f64>::zeros(m, 3 + r);
                 zf.submatrix_mut(0, 3, m, r).copy_from(&f);
@@ -84,10 +87,11 @@ impl Screening {
                 let (lhs, _) = basis.small_system(&reg, &a12_zf, basis.g_hat(), &Mat::zeros(r, 3));
                 let small_inv = solve_small(&lhs, &DMatrix::identity(r + 4, r + 4), 1e-13)
                     .ok_or(RegistrationError::Undetermined { rank: r, needed: 4 })?;
-                Ok(Level { bend, chol, f, small_inv })
+                Ok(Level { bend, l, inv_d, f, small_inv })
             })
             .collect::<Result<Vec<_>, RegistrationError>>()?;
-        Ok(Self { levels, rot })
+        let q = Mat::from_fn(m, m, |i, j| q[(i, j)] as f32);
+        Ok(Self { levels, q, rot })
     }
 
     /// Whether these factorisations are those of the schedule `bends` and penalty `rot`.
@@ -110,8 +114,17 @@ impl Screening {
         let m = n - r;
         let mut t_hat = t.clone();
         basis.q().apply_qt(&mut t_hat);
-        let mut z32 = Mat::from_fn(m, 3, |i, j| t_hat[(r + i, j)] as f32);
-        cholesky_solve_in_place(lv.chol.as_ref(), z32.as_mut());
+        // z0 = Q (T + lambda I)^-1 Q^T t^_2.
+        let t32 = Mat::from_fn(m, 3, |i, j| t_hat[(r + i, j)] as f32);
+        let mut y32 = Mat::<f32>::zeros(m, 3);
+        matmul32(y32.as_mut(), self.q.transpose(), t32.as_ref());
+        let mut y = Mat::from_fn(m, 3, |i, j| f64::from(y32[(i, j)]));
+        for j in 0..3 {
+            solve_tridiagonal(&lv.l, &lv.inv_d, y.col_as_slice_mut(j));
+        }
+        let y32 = Mat::from_fn(m, 3, |i, j| y[(i, j)] as f32);
+        let mut z32 = Mat::<f32>::zeros(m, 3);
+        matmul32(z32.as_mut(), self.q.as_ref(), y32.as_ref());
         let mut z = Mat::from_fn(m, 3, |i, j| f64::from(z32[(i, j)]));
         // The right-hand side [t^_1 - K^12 z0; 0; diag(rot)] of the dense system; K^ is
         // symmetric, so row i of K^12 is column i of K^ below row r.
