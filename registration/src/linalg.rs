@@ -25,8 +25,9 @@ pub fn cholesky_in_place(a: &mut Mat<f64>) -> Result<(), usize> {
 }
 
 /// Solves `L L^T X = B` in place, `l` from [`cholesky_in_place`].
-pub fn cholesky_solve_in_place<T: faer::traits::ComplexField>(l: MatRef<'_, T>, rhs: MatMut<'_, T>) {
-    let mut buf = dyn_stack::MemBuffer::new(llt::solve::solve_in_place_scratch::<T>(l.nrows(), rhs.ncols(), Par::Seq));
+pub fn cholesky_solve_in_place(l: MatRef<'_, f64>, rhs: MatMut<'_, f64>) {
+    let mut buf =
+        dyn_stack::MemBuffer::new(llt::solve::solve_in_place_scratch::<f64>(l.nrows(), rhs.ncols(), Par::Seq));
     let stack = dyn_stack::MemStack::new(&mut buf);
     llt::solve::solve_in_place(l, rhs, Par::Seq, stack);
 }

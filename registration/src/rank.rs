@@ -167,36 +167,23 @@ fn rank_with<'a>(
     }
     let in_source =
         |index: usize| move |e: RegistrationError| RegistrationError::InSource { index, error: Box::new(e) };
-    let mut order: Vec<RankEntry> = if params.top_k >= n {
-        (0..n)
-            .map(|source| {
-                RankEntry::new(
-                    source,
-                    &RegistrationCosts { bending_forward: 0.0, bending_backward: None, appearance: None },
-                    0.0,
-                    false,
-                )
-            })
-            .collect()
+    // Screen every source unless every one is registered exactly anyway.
+    let mut order: Vec<RankEntry> = Vec::new();
+    let candidates: Vec<usize> = if params.top_k >= n {
+        (0..n).collect()
     } else {
-        let mut screened = (0..n)
+        order = (0..n)
             .into_par_iter()
             .map(|i| Ok(RankEntry::new(i, &screen(i).map_err(in_source(i))?, params.exact.appearance_weight, false)))
             .collect::<Result<Vec<_>, RegistrationError>>()?;
-        screened.sort_by(|a, b| a.cost.total_cmp(&b.cost));
-        screened
+        order.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+        order.drain(..params.top_k.max(1)).map(|e| e.source).collect()
     };
-    let k = params.top_k.clamp(1, n);
-    let mut exact = order[..k]
+    let mut exact = candidates
         .par_iter()
-        .map(|e| {
-            let reg = register(cloud(e.source), &target.cloud, &params.exact).map_err(in_source(e.source))?;
-            let costs = RegistrationCosts {
-                bending_forward: reg.bending_forward,
-                bending_backward: reg.bending_backward,
-                appearance: reg.appearance,
-            };
-            Ok((RankEntry::new(e.source, &costs, params.exact.appearance_weight, true), reg))
+        .map(|&i| {
+            let reg = register(cloud(i), &target.cloud, &params.exact).map_err(in_source(i))?;
+            Ok((RankEntry::new(i, &reg.costs(), params.exact.appearance_weight, true), reg))
         })
         .collect::<Result<Vec<_>, RegistrationError>>()?;
     exact.sort_by(|a, b| a.0.cost.total_cmp(&b.0.cost));
@@ -205,6 +192,6 @@ fn rank_with<'a>(
         exact.next().ok_or(RegistrationError::TooFewPoints { what: "source list", got: 0, needed: 1 })?;
     let mut entries = vec![first];
     entries.extend(exact.map(|(e, _)| e));
-    entries.extend(order.drain(k..));
+    entries.append(&mut order);
     Ok(Ranking { entries, best })
 }

@@ -271,7 +271,17 @@ impl Registration {
     /// Ranking cost: `bending(f) + bending(g) + appearance_weight * appearance`.
     #[must_use]
     pub fn cost(&self, appearance_weight: f64) -> f64 {
-        combined_cost(self.bending_forward, self.bending_backward, self.appearance, appearance_weight)
+        self.costs().cost(appearance_weight)
+    }
+
+    /// The costs ranking compares.
+    #[must_use]
+    pub fn costs(&self) -> RegistrationCosts {
+        RegistrationCosts {
+            bending_forward: self.bending_forward,
+            bending_backward: self.bending_backward,
+            appearance: self.appearance,
+        }
     }
 }
 
@@ -297,10 +307,6 @@ fn best_over_turns<R>(
         }
     }
     best.map(|b| b.0).ok_or(RegistrationError::InvalidParameter { name: "turns", value: 0.0, expected: "at least 1" })
-}
-
-pub(crate) fn combined_cost(bf: f64, bg: Option<f64>, appearance: Option<f64>, appearance_weight: f64) -> f64 {
-    bf + bg.unwrap_or(0.0) + appearance.map_or(0.0, |a| appearance_weight * a)
 }
 
 /// Registers `source` to `target` with TPS-RPM.
@@ -353,7 +359,9 @@ impl RegistrationCosts {
     /// `bending(f) + bending(g) + appearance_weight * appearance`.
     #[must_use]
     pub fn cost(&self, appearance_weight: f64) -> f64 {
-        combined_cost(self.bending_forward, self.bending_backward, self.appearance, appearance_weight)
+        self.bending_forward
+            + self.bending_backward.unwrap_or(0.0)
+            + self.appearance.map_or(0.0, |a| appearance_weight * a)
     }
 }
 
