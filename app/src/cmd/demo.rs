@@ -50,11 +50,12 @@ pub fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
     let bases: Vec<Vec<Point>> = (0..CONFIGURATIONS).map(|_| rope(&mut rng, POINTS, 1.0, 0.0)).collect();
-    let demos: Vec<Demo> = bases
-        .iter()
-        .flat_map(|b| (0..DEMOS_PER_CONFIGURATION).map(|_| b.clone()).collect::<Vec<_>>())
-        .map(|b| demo(&mut rng, &b))
-        .collect();
+    let mut demos = Vec::with_capacity(CONFIGURATIONS * DEMOS_PER_CONFIGURATION);
+    for base in &bases {
+        for _ in 0..DEMOS_PER_CONFIGURATION {
+            demos.push(demo(&mut rng, base));
+        }
+    }
     // The test scene: a new instance of the second configuration.
     let truth_config = 1;
     let scene = demo(&mut rng, &bases[truth_config]);
@@ -74,8 +75,7 @@ pub fn run(args: &Args) -> Result<()> {
     // Ground truth: the demos and the scene are instances of one rope with point k
     // corresponding to point k, so the demo's grasp belongs at the scene's point k.
     let k = grasp_index();
-    let grasp_pose = 2;
-    let p = warped[grasp_pose].fixed_view::<3, 1>(0, 3).into_owned();
+    let p = warped[GRASP_POSE].fixed_view::<3, 1>(0, 3).into_owned();
     let want = Vector3::from(scene.points[k]) + Vector3::new(0.0, 0.0, GRASP_HEIGHT_M);
     let grasp_error_m = (p - want).norm();
 
@@ -99,14 +99,15 @@ pub fn run(args: &Args) -> Result<()> {
     .iter()
     .map(|name| args.out.join(name))
     .collect();
+    let warped_points = reg.forward.eval_many(&demos[best].points);
     let contents = vec![
         cloud(&scene.points, &scene.labels)?,
         cloud(&demos[best].points, &demos[best].labels)?,
-        cloud(&reg.forward.eval_many(&demos[best].points), &demos[best].labels)?,
+        cloud(&warped_points, &demos[best].labels)?,
         WarpFile::from_registration(reg).to_bytes()?,
         poses_json(&demos[best].trajectory)?,
         poses_json(&warped)?,
-        picture(&scene, &demos[best], &reg.forward.eval_many(&demos[best].points), &warped).into_bytes(),
+        picture(&scene, &demos[best], &warped_points, &warped).into_bytes(),
     ];
     let files: Vec<(&Path, Vec<u8>)> = paths.iter().map(PathBuf::as_path).zip(contents).collect();
     write_all_atomic(&files)?;
@@ -178,6 +179,8 @@ fn picture(scene: &Demo, demo: &Demo, warped_points: &[Point], warped: &[Matrix4
 
 /// Height of the tool frame above the rope's centre line when grasping.
 const GRASP_HEIGHT_M: f64 = 0.012;
+/// Index of the grasping pose in a demonstrated trajectory.
+const GRASP_POSE: usize = 2;
 
 /// A deformed instance of a rope configuration with its labels and a demonstrated
 /// grasp-lift-place trajectory.
@@ -210,7 +213,7 @@ fn demo(rng: &mut ChaCha8Rng, base: &[Point]) -> Demo {
     let trajectory = vec![
         above(0.10, Vector3::zeros()),
         above(0.04, Vector3::zeros()),
-        above(GRASP_HEIGHT_M, Vector3::zeros()),
+        above(GRASP_HEIGHT_M, Vector3::zeros()), // GRASP_POSE
         above(0.10, Vector3::zeros()),
         above(0.10, place),
         above(GRASP_HEIGHT_M, place),
