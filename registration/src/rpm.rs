@@ -317,10 +317,12 @@ pub fn register(source: &Cloud, target: &Cloud, params: &RpmParams) -> Result<Re
     params.validate()?;
     let bends = params.bends();
     let regs: Vec<Regularization> = bends.iter().map(|&bend| Regularization { bend, rot: params.rot }).collect();
+    let appearance = Appearance::<f64>::of(source, target, params)?;
     best_over_turns(params, |start| {
         let mut f = ExactFitter::new(&source.basis, &regs);
         let mut g = ExactFitter::new(&target.basis, &regs);
-        let outcome = anneal::<f64>(source, target, params, start, &mut f, params.bidirectional.then_some(&mut g))?;
+        let outcome =
+            anneal(source, target, params, appearance.as_ref(), start, &mut f, params.bidirectional.then_some(&mut g))?;
         let f_sol = f.last.ok_or(RegistrationError::InvalidParameter {
             name: "iterations",
             value: 0.0,
@@ -386,10 +388,12 @@ pub fn register_screening(
             expected: "the schedule (iterations, bend_init, bend_final, rot) the screening factorisations were built for",
         });
     }
+    let appearance = Appearance::<f32>::of(source, target, params)?;
     best_over_turns(params, |start| {
         let mut f = ScreeningFitter::new(&source.basis, source_levels);
         let mut g = ScreeningFitter::new(&target.basis, target_levels);
-        let outcome = anneal::<f32>(source, target, params, start, &mut f, params.bidirectional.then_some(&mut g))?;
+        let outcome =
+            anneal(source, target, params, appearance.as_ref(), start, &mut f, params.bidirectional.then_some(&mut g))?;
         let costs = RegistrationCosts {
             bending_forward: f.bending(),
             bending_backward: params.bidirectional.then(|| g.bending()),
@@ -494,6 +498,26 @@ fn weighted_rms(points: &[Point], targets: &[Point], weights: &[f64]) -> f64 {
     (num / den).sqrt()
 }
 
+/// The label terms of a registration, computed once for all of its starts: the
+/// dissimilarity `delta_ij` (N×M) and the prior `exp(-beta delta_ij)` (paper eq. 7-8).
+struct Appearance<T> {
+    dissimilarity: Vec<f64>,
+    prior: Option<Vec<T>>,
+}
+
+impl<T: Real> Appearance<T> {
+    /// `None` unless both clouds carry labels and the prior is on.
+    fn of(source: &Cloud, target: &Cloud, params: &RpmParams) -> Result<Option<Self>, RegistrationError> {
+        let (Some(similarity), Some(ls), Some(lt)) = (params.prior, &source.labels, &target.labels) else {
+            return Ok(None);
+        };
+        let dissimilarity = dissimilarity_matrix(ls, lt, similarity)?;
+        let prior = (params.beta > 0.0)
+            .then(|| prior_matrix(&dissimilarity, params.beta).into_iter().map(T::from_f64).collect());
+        Ok(Some(Self { dissimilarity, prior }))
+    }
+}
+
 /// The annealing loop shared by the exact registration (`T = f64`) and the screening
 /// pass (`T = f32` correspondences; the fits stay in `f64`).
 /// `start` is the initial rotation of `f` about the source's median (`g` starts from
@@ -502,19 +526,13 @@ fn anneal<T: Real>(
     source: &Cloud,
     target: &Cloud,
     params: &RpmParams,
+    appearance: Option<&Appearance<T>>,
     start: &Matrix3<f64>,
     f: &mut impl Fitter,
     mut g: Option<&mut impl Fitter>,
 ) -> Result<Outcome, RegistrationError> {
     let (n, m) = (source.len(), target.len());
-    let dissimilarity = match (params.prior, &source.labels, &target.labels) {
-        (Some(similarity), Some(ls), Some(lt)) => Some(dissimilarity_matrix(ls, lt, similarity)?),
-        _ => None,
-    };
-    let prior: Option<Vec<T>> = dissimilarity
-        .as_ref()
-        .filter(|_| params.beta > 0.0)
-        .map(|d| prior_matrix(d, params.beta).into_iter().map(T::from_f64).collect());
+    let prior = appearance.and_then(|a| a.prior.as_deref());
     let radii = params.radii();
     let x = &source.normalized;
     let (mx, my) = (Vector3::from(source.median), Vector3::from(target.median));
@@ -535,9 +553,9 @@ fn anneal<T: Real>(
     let mut t_m = vec![[0.0; 3]; m];
     for (level, &radius) in radii.iter().enumerate() {
         if g.is_some() {
-            fill_bidirectional(&mut prob, &x_cols, &x_warped_cols, &y_cols, &y_warped_cols, radius, prior.as_deref());
+            fill_bidirectional(&mut prob, &x_cols, &x_warped_cols, &y_cols, &y_warped_cols, radius, prior);
         } else {
-            fill_forward(&mut prob, &x_warped_cols, &y_cols, radius, prior.as_deref());
+            fill_forward(&mut prob, &x_warped_cols, &y_cols, radius, prior);
         }
         sinkhorn.normalize(&mut prob, n, m, &params.outlier, params.sinkhorn_iterations, params.sinkhorn_warm_start);
         row_targets(&prob, &y1, CORRESPONDENCE_FLOOR, &mut w_n, &mut t_n);
@@ -549,9 +567,10 @@ fn anneal<T: Real>(
             y_warped_cols.assign(&y_warped);
         }
     }
-    let appearance = dissimilarity.map(|d| {
+    let appearance = appearance.map(|a| {
         let total: f64 = prob.iter().map(|v| v.to_f64() + CORRESPONDENCE_FLOOR).sum();
-        prob.iter().zip(&d).map(|(mij, dij)| (mij.to_f64() + CORRESPONDENCE_FLOOR) * dij).sum::<f64>() / total
+        prob.iter().zip(&a.dissimilarity).map(|(mij, dij)| (mij.to_f64() + CORRESPONDENCE_FLOOR) * dij).sum::<f64>()
+            / total
     });
     Ok(Outcome {
         appearance,
