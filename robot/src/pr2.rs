@@ -1,0 +1,263 @@
+//! The PR2: which chains of its description lfd moves, and the gripper's geometry.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+use crate::error::RobotError;
+use crate::kinematics::{IkParams, solve_ik};
+use crate::model::{Chain, RobotModel};
+
+/// lfd's own PR2 description: the PR2's kinematics with primitive shapes.
+pub const BUILTIN_URDF: &str = include_str!("../assets/pr2.urdf");
+
+/// The name [`Pr2::builtin`] gives its description in messages.
+pub const BUILTIN_PATH: &str = "<built-in pr2.urdf>";
+
+/// One of the PR2's two arms.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Arm {
+    /// The left arm (`l_*` joints, +y).
+    Left,
+    /// The right arm (`r_*` joints, -y).
+    Right,
+}
+
+impl Arm {
+    /// Both arms, left first.
+    pub const BOTH: [Arm; 2] = [Arm::Left, Arm::Right];
+
+    /// The joint-name prefix, `l` or `r`.
+    #[must_use]
+    pub fn prefix(self) -> &'static str {
+        match self {
+            Arm::Left => "l",
+            Arm::Right => "r",
+        }
+    }
+
+    /// The other arm.
+    #[must_use]
+    pub fn other(self) -> Arm {
+        match self {
+            Arm::Left => Arm::Right,
+            Arm::Right => Arm::Left,
+        }
+    }
+
+    /// Index into per-arm arrays (left 0, right 1).
+    #[must_use]
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The tool frame's link name.
+    #[must_use]
+    pub fn tool_frame(self) -> String {
+        format!("{}_gripper_tool_frame", self.prefix())
+    }
+
+    /// The palm link, which grasps attach to.
+    #[must_use]
+    pub fn palm_link(self) -> String {
+        format!("{}_gripper_palm_link", self.prefix())
+    }
+
+    /// The four finger joints, commanded together (simulators ignore `<mimic>`).
+    #[must_use]
+    pub fn finger_joints(self) -> [String; 4] {
+        let p = self.prefix();
+        ["l_finger_joint", "r_finger_joint", "l_finger_tip_joint", "r_finger_tip_joint"]
+            .map(|j| format!("{p}_gripper_{j}"))
+    }
+}
+
+impl std::fmt::Display for Arm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Arm::Left => "left",
+            Arm::Right => "right",
+        })
+    }
+}
+
+impl std::str::FromStr for Arm {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "left" | "l" => Ok(Arm::Left),
+            "right" | "r" => Ok(Arm::Right),
+            other => Err(format!("arm `{other}`: `left` or `right` expected")),
+        }
+    }
+}
+
+/// Head camera frames tried in order: the Kinect of lfd's description, then the PR2's
+/// high-definition camera (in every `pr2_description`).
+const CAMERA_FRAMES: [&str; 2] = ["head_mount_kinect_rgb_optical_frame", "high_def_optical_frame"];
+
+/// The finger pads' pivot radius and angular offset, and their half thickness: with all
+/// four finger joints at angle `a` the pads stay parallel and their inner faces are
+/// `2 (R sin(a + a0) - t)` apart.
+const PAD_RADIUS_M: f64 = 0.091_504;
+const PAD_ANGLE_OFFSET_RAD: f64 = 0.054_122;
+const PAD_HALF_THICKNESS_M: f64 = 0.0045;
+/// The finger joints' upper limit, radians.
+pub const MAX_FINGER_ANGLE_RAD: f64 = 0.548;
+
+/// The gripper opening (gap between the finger pads) at finger joint angle `angle`.
+#[must_use]
+pub fn opening_for_finger_angle(angle: f64) -> f64 {
+    2.0 * (PAD_RADIUS_M * (angle + PAD_ANGLE_OFFSET_RAD).sin() - PAD_HALF_THICKNESS_M)
+}
+
+/// The finger joint angle for a gripper opening, clamped to the joints' range; inverse of
+/// [`opening_for_finger_angle`].
+#[must_use]
+pub fn finger_angle_for_opening(opening_m: f64) -> f64 {
+    let s = ((opening_m / 2.0 + PAD_HALF_THICKNESS_M) / PAD_RADIUS_M).clamp(-1.0, 1.0);
+    (s.asin() - PAD_ANGLE_OFFSET_RAD).clamp(0.0, MAX_FINGER_ANGLE_RAD)
+}
+
+/// The widest opening, metres.
+#[must_use]
+pub fn max_opening_m() -> f64 {
+    opening_for_finger_angle(MAX_FINGER_ANGLE_RAD)
+}
+
+/// Where the left tool frame rests at home, in `base_footprint` (metres): above the
+/// table's near half, clear of anything lying on it.
+pub const HOME_POSITION_M: [f64; 3] = [0.5, 0.3, 1.0];
+
+/// The tool orientation that points the gripper straight down (tool x along world -z),
+/// fingers opening along world y.
+#[must_use]
+pub fn pointing_down() -> UnitQuaternion<f64> {
+    UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2)
+}
+
+/// The PR2 model lfd uses: the description and the chains cut from it.
+#[derive(Debug, Clone)]
+pub struct Pr2 {
+    /// The description.
+    pub model: RobotModel,
+    /// `base_footprint` to `torso_lift_link` (the torso lift, prismatic).
+    pub torso: Chain,
+    /// `torso_lift_link` to each tool frame (7 joints), indexed by [`Arm::index`].
+    pub arms: [Chain; 2],
+    /// `torso_lift_link` to the head camera's optical frame (pan, tilt).
+    pub head: Chain,
+}
+
+impl Pr2 {
+    /// lfd's own description.
+    ///
+    /// # Errors
+    /// Only if the built-in description were broken (a test guards that).
+    pub fn builtin() -> Result<Self, RobotError> {
+        Self::from_model(RobotModel::from_str(BUILTIN_URDF, Path::new(BUILTIN_PATH))?)
+    }
+
+    /// Any PR2 description (for instance a full-mesh `pr2_description`).
+    ///
+    /// # Errors
+    /// [`RobotError::Urdf`] for an unreadable file, [`RobotError::MissingLink`] when it
+    /// lacks a link lfd needs.
+    pub fn from_file(path: &Path) -> Result<Self, RobotError> {
+        Self::from_model(RobotModel::from_file(path)?)
+    }
+
+    /// [`Pr2::builtin`] or [`Pr2::from_file`].
+    ///
+    /// # Errors
+    /// As [`Pr2::from_file`].
+    pub fn load(path: Option<&Path>) -> Result<Self, RobotError> {
+        path.map_or_else(Self::builtin, Self::from_file)
+    }
+
+    fn from_model(model: RobotModel) -> Result<Self, RobotError> {
+        let torso = model.chain("base_footprint", "torso_lift_link")?;
+        let arms = [
+            model.chain("torso_lift_link", &Arm::Left.tool_frame())?,
+            model.chain("torso_lift_link", &Arm::Right.tool_frame())?,
+        ];
+        let camera = CAMERA_FRAMES.iter().find(|f| model.has_link(f)).copied().unwrap_or(CAMERA_FRAMES[0]);
+        let head = model.chain("torso_lift_link", camera)?;
+        Ok(Self { model, torso, arms, head })
+    }
+
+    /// Whether this is the built-in description (simulators then write it to a file).
+    #[must_use]
+    pub fn is_builtin(&self) -> bool {
+        self.model.path == Path::new(BUILTIN_PATH)
+    }
+
+    /// The description's file, writing the built-in one under `cache_dir` when needed.
+    ///
+    /// # Errors
+    /// [`RobotError::Urdf`] when the built-in description cannot be written.
+    pub fn urdf_file(&self, cache_dir: &Path) -> Result<PathBuf, RobotError> {
+        if !self.is_builtin() {
+            return Ok(self.model.path.clone());
+        }
+        let path = cache_dir.join(format!("lfd-pr2-{:016x}.urdf", fnv1a(BUILTIN_URDF.as_bytes())));
+        if std::fs::read_to_string(&path).is_ok_and(|t| t == BUILTIN_URDF) {
+            return Ok(path);
+        }
+        let err = |e: std::io::Error| RobotError::Urdf { path: path.clone(), message: format!("cannot write: {e}") };
+        std::fs::create_dir_all(cache_dir).map_err(err)?;
+        let partial = path.with_extension(format!("urdf.{}.partial", std::process::id()));
+        std::fs::write(&partial, BUILTIN_URDF).map_err(err)?;
+        std::fs::rename(&partial, &path).map_err(err)?;
+        Ok(path)
+    }
+
+    /// The arm's chain from `torso_lift_link` to its tool frame.
+    #[must_use]
+    pub fn arm(&self, arm: Arm) -> &Chain {
+        &self.arms[arm.index()]
+    }
+
+    /// `base_footprint_from_torso_lift_link` at a torso height.
+    #[must_use]
+    pub fn base_from_torso(&self, torso_m: f64) -> Isometry3<f64> {
+        self.torso.forward(&[torso_m])
+    }
+
+    /// `base_footprint_from_tool` of an arm at a torso height and arm joint positions.
+    #[must_use]
+    pub fn tool_pose(&self, arm: Arm, torso_m: f64, q: &[f64]) -> Isometry3<f64> {
+        self.base_from_torso(torso_m) * self.arm(arm).forward(q)
+    }
+
+    /// The arm's home: the tool frame pointing straight down at [`HOME_POSITION_M`] (y
+    /// mirrored for the right arm), solved on this description from the PR2's usual
+    /// "arms at the side" posture, so every description gets its own exact home.
+    ///
+    /// # Errors
+    /// [`RobotError::NotConverged`] or [`RobotError::Unreachable`] when this description
+    /// cannot reach the home pose at this torso height.
+    pub fn home_configuration(&self, arm: Arm, torso_m: f64) -> Result<Vec<f64>, RobotError> {
+        let [x, y, z] = HOME_POSITION_M;
+        let y = if arm == Arm::Left { y } else { -y };
+        let base_from_tool = Isometry3::from_parts(Translation3::new(x, y, z), pointing_down());
+        let side = match arm {
+            Arm::Left => [1.832, -0.332, 1.011, -1.437, 1.1, -2.106, 3.074],
+            Arm::Right => [-1.832, -0.332, -1.011, -1.437, -1.1, -2.106, -3.074],
+        };
+        let target = self.base_from_torso(torso_m).inverse() * base_from_tool;
+        Ok(solve_ik(self.arm(arm), &target, &side, &IkParams::default())?.joints)
+    }
+
+    /// `base_footprint_from_camera` (optical frame: z forward, x right, y down).
+    #[must_use]
+    pub fn camera_pose(&self, torso_m: f64, pan: f64, tilt: f64) -> Isometry3<f64> {
+        self.base_from_torso(torso_m) * self.head.forward(&[pan, tilt])
+    }
+}
+
+/// A stable 64-bit hash for naming cache files (FNV-1a).
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+}

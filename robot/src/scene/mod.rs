@@ -1,0 +1,3 @@
+//! Scenes with ground truth: ropes and towels on the table, and the knot check.
+
+pub mod knot;

@@ -1,0 +1,92 @@
+//! The PR2 world in PyBullet: grasping a rope and a towel, and the head camera.
+
+use lfd_robot::pr2::{Arm, Pr2, pointing_down};
+use lfd_robot::sim::pybullet::PyBullet;
+use lfd_robot::sim::{Held, RopeSpec, Simulator, TowelSpec, WorldConfig};
+use lfd_robot::teleop::{MotionParams, close_gripper, move_tool, open_gripper, tool_pose};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+
+fn world() -> PyBullet {
+    PyBullet::new(Pr2::builtin().expect("built-in PR2"), WorldConfig::default()).expect("PyBullet world")
+}
+
+fn above(p: Point3<f64>, height_m: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(Translation3::new(p.x, p.y, p.z + height_m), pointing_down())
+}
+
+#[test]
+fn bare_table_cloud_lies_on_the_table_plane() {
+    let mut sim = world();
+    sim.step(10).unwrap();
+    let frame = sim.capture().unwrap();
+    let cloud = frame.cloud();
+    let table = sim.object_ids().table;
+    let top = WorldConfig::default().table.top_z_m;
+    let on_table: Vec<f64> = cloud
+        .points
+        .iter()
+        .zip(&cloud.pixels)
+        .filter(|(_, px)| frame.segmentation[(px[1] * frame.intrinsics.width + px[0]) as usize].map(|s| s.0) == table)
+        .map(|(p, _)| (p.z - top).abs())
+        .collect();
+    assert!(on_table.len() > 20_000, "the camera sees {} table points", on_table.len());
+    let within = on_table.iter().filter(|&&d| d < 0.005).count() as f64 / on_table.len() as f64;
+    assert!(within >= 0.95, "{:.1} % of table points within 5 mm of its plane", 100.0 * within);
+}
+
+#[test]
+fn pr2_grasps_a_rope_segment_and_lifts_it_20_cm() {
+    let mut sim = world();
+    let spec = RopeSpec::default();
+    let z = WorldConfig::default().table.top_z_m + spec.radius_m + 0.001;
+    let line: Vec<Point3<f64>> =
+        (0..=spec.links).map(|i| Point3::new(0.6, -0.5 + i as f64 * spec.link_length_m, z)).collect();
+    sim.add_rope(&spec, &line).unwrap();
+    sim.step(120).unwrap();
+    let params = MotionParams::default();
+    let arm = Arm::Right;
+    let grasp_point = sim.rope_centre_line().unwrap().unwrap()[12];
+    // Fingers across the rope: the rope runs along y, so turn the tool a quarter turn.
+    let across = |p: Point3<f64>, h: f64| {
+        let mut pose = above(p, h);
+        pose.rotation =
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2) * pose.rotation;
+        pose
+    };
+    open_gripper(&mut sim, arm).unwrap();
+    move_tool(&mut sim, arm, &across(grasp_point, 0.10), &params).unwrap();
+    move_tool(&mut sim, arm, &across(grasp_point, 0.013), &params).unwrap();
+    let held = close_gripper(&mut sim, arm).unwrap();
+    assert!(matches!(held, Some(Held::RopeLink(k)) if (10..=14).contains(&k)), "held {held:?}");
+    move_tool(&mut sim, arm, &across(grasp_point, 0.213), &params).unwrap();
+    sim.step(240).unwrap();
+    let line = sim.rope_centre_line().unwrap().unwrap();
+    let lifted = line[12].z - grasp_point.z;
+    assert!(lifted > 0.18, "the grasped point rose {lifted:.3} m");
+    assert!(tool_pose(&sim, arm).unwrap().translation.z - line[12].z < 0.03, "the rope slipped out of the gripper");
+}
+
+#[test]
+fn pr2_grasps_a_towel_corner_and_lifts_it() {
+    let mut sim = world();
+    let spec = TowelSpec::default();
+    let top = WorldConfig::default().table.top_z_m;
+    let corner = Isometry3::from_parts(Translation3::new(0.5, -0.35, top + 0.01), UnitQuaternion::identity());
+    sim.add_towel(&spec, &corner).unwrap();
+    sim.step(240).unwrap();
+    let nodes = sim.towel_nodes().unwrap().unwrap();
+    let first = nodes[0];
+    let params = MotionParams::default();
+    let arm = Arm::Right;
+    open_gripper(&mut sim, arm).unwrap();
+    move_tool(&mut sim, arm, &above(first, 0.10), &params).unwrap();
+    move_tool(&mut sim, arm, &above(first, 0.012), &params).unwrap();
+    let held = close_gripper(&mut sim, arm).unwrap();
+    assert!(matches!(held, Some(Held::TowelNodes(n)) if n >= 1), "held {held:?}");
+    move_tool(&mut sim, arm, &above(first, 0.25), &params).unwrap();
+    sim.step(240).unwrap();
+    let nodes = sim.towel_nodes().unwrap().unwrap();
+    assert!(nodes[0].z - first.z > 0.2, "the corner rose {:.3} m", nodes[0].z - first.z);
+    let far = nodes[nodes.len() - 1];
+    assert!((far.z - top).abs() < 0.03, "the far corner should stay on the table, at {:.3}", far.z);
+}
