@@ -20,6 +20,9 @@ pub struct PointCloud {
     pub colors: Option<Vec<[u8; 3]>>,
     /// Per-point class probabilities `prob_0..prob_{K-1}`: (K, row-major N×K values).
     pub probabilities: Option<(usize, Vec<f64>)>,
+    /// Every other scalar vertex property (pixel coordinates, ground truth, normals...):
+    /// name and one value per point, in file order. Written as 32-bit floats.
+    pub extra: Vec<(String, Vec<f64>)>,
 }
 
 /// What is wrong with a PLY file, or with a cloud about to be written.
@@ -37,6 +40,24 @@ pub enum PlyError {
         /// The underlying failure.
         #[source]
         source: io::Error,
+    },
+    /// An extra property cannot be written under its name.
+    #[error(
+        "property `{name}`: a name of printable characters, not x/y/z/red/green/blue/prob_K and not repeated, expected"
+    )]
+    ExtraName {
+        /// The name.
+        name: String,
+    },
+    /// An extra property has the wrong number of values.
+    #[error("property `{name}`: {found} values for {points} points")]
+    ExtraLength {
+        /// The name.
+        name: String,
+        /// Points in the cloud.
+        points: usize,
+        /// Values given.
+        found: usize,
     },
     /// The input has no bytes at all.
     #[error("empty input")]
@@ -322,18 +343,22 @@ pub fn to_bytes(cloud: &PointCloud) -> Vec<u8> {
     let classes = cloud.probabilities.as_ref().map_or(0, |(k, _)| *k);
     let color_properties =
         if cloud.colors.is_some() { "property uchar red\nproperty uchar green\nproperty uchar blue\n" } else { "" };
-    let prob_properties = (0..classes).fold(String::new(), |mut text, k| {
+    let mut prob_properties = (0..classes).fold(String::new(), |mut text, k| {
         // Formatting into a String cannot fail.
         let _ = writeln!(text, "property float prob_{k}");
         text
     });
+    for (name, _) in &cloud.extra {
+        let _ = writeln!(prob_properties, "property float {name}");
+    }
     let header = format!(
         "ply\nformat binary_little_endian 1.0\nelement vertex {n}\n\
          property double x\nproperty double y\nproperty double z\n\
          {color_properties}{prob_properties}end_header\n"
     );
 
-    let stride = classes.saturating_mul(4).saturating_add(if cloud.colors.is_some() { 27 } else { 24 });
+    let stride =
+        (classes + cloud.extra.len()).saturating_mul(4).saturating_add(if cloud.colors.is_some() { 27 } else { 24 });
     let mut out = Vec::new();
     // Only a hint: an absurd class count must not abort on a capacity overflow here.
     let _ = out.try_reserve_exact(n.saturating_mul(stride).saturating_add(header.len()));
@@ -351,6 +376,9 @@ pub fn to_bytes(cloud: &PointCloud) -> Vec<u8> {
                 let p = start.and_then(|s| s.checked_add(j)).and_then(|at| values.get(at)).copied().unwrap_or(0.0);
                 out.extend_from_slice(&narrow(p).to_le_bytes());
             }
+        }
+        for (_, values) in &cloud.extra {
+            out.extend_from_slice(&narrow(values.get(i).copied().unwrap_or(0.0)).to_le_bytes());
         }
     }
     out
@@ -393,6 +421,17 @@ fn io_error(action: &'static str) -> impl FnOnce(io::Error) -> PlyError {
 /// Rejects clouds whose file would not read back as the same cloud.
 fn validate(cloud: &PointCloud) -> Result<(), PlyError> {
     let n = cloud.points.len();
+    let mut seen = HashSet::new();
+    for (name, values) in &cloud.extra {
+        let reserved =
+            COORDS.contains(&name.as_str()) || CHANNELS.contains(&name.as_str()) || probability_class(name).is_some();
+        if name.is_empty() || name.bytes().any(|b| !b.is_ascii_graphic()) || reserved || !seen.insert(name.as_str()) {
+            return Err(PlyError::ExtraName { name: name.clone() });
+        }
+        if values.len() != n {
+            return Err(PlyError::ExtraLength { name: name.clone(), points: n, found: values.len() });
+        }
+    }
     if let Some(colors) = &cloud.colors
         && colors.len() != n
     {
@@ -713,6 +752,7 @@ enum Role {
     Coord(usize),
     Color(usize),
     Prob(usize),
+    Extra(usize),
     Ignore,
 }
 
@@ -722,6 +762,7 @@ struct VertexPlan {
     roles: Vec<Role>,
     has_color: bool,
     classes: usize,
+    extras: Vec<String>,
 }
 
 const COORDS: [&str; 3] = ["x", "y", "z"];
@@ -741,6 +782,7 @@ impl VertexPlan {
         let mut coords = [false; 3];
         let mut channels = [false; 3];
         let mut classes = Vec::new();
+        let mut extras = Vec::new();
         for p in &element.properties {
             let role = if let Some(i) = COORDS.iter().position(|&c| c == p.name) {
                 coords[i] = true;
@@ -756,10 +798,13 @@ impl VertexPlan {
             } else if let Some(k) = probability_class(&p.name) {
                 classes.push(k);
                 Role::Prob(k)
+            } else if matches!(p.kind, Kind::Scalar(_)) {
+                extras.push(p.name.clone());
+                Role::Extra(extras.len() - 1)
             } else {
                 Role::Ignore
             };
-            if !matches!(role, Role::Ignore) && matches!(p.kind, Kind::List { .. }) {
+            if !matches!(role, Role::Ignore | Role::Extra(_)) && matches!(p.kind, Kind::List { .. }) {
                 return Err(PlyError::UnexpectedList { name: p.name.clone() });
             }
             roles.push(role);
@@ -783,7 +828,7 @@ impl VertexPlan {
                 return Err(PlyError::ProbabilityGap { missing: expected, present: k });
             }
         }
-        Ok(Self { roles, has_color, classes: classes.len() })
+        Ok(Self { roles, has_color, classes: classes.len(), extras })
     }
 }
 
@@ -875,6 +920,7 @@ fn read_vertices<B: Body>(body: &mut B, element: &Element, plan: &VertexPlan) ->
     let mut colors = plan.has_color.then(|| Vec::with_capacity(capacity));
     let mut probs = (k > 0).then(|| Vec::with_capacity(capacity.saturating_mul(k)));
     let mut row = vec![0.0; k];
+    let mut extras: Vec<Vec<f64>> = plan.extras.iter().map(|_| Vec::with_capacity(capacity)).collect();
     for index in 0..element.count {
         let mut xyz = [0.0; 3];
         let mut rgb = [0u8; 3];
@@ -912,6 +958,11 @@ fn read_vertices<B: Body>(body: &mut B, element: &Element, plan: &VertexPlan) ->
                         *slot = value_f;
                     }
                 }
+                Role::Extra(e) => {
+                    if let Some(column) = extras.get_mut(e) {
+                        column.push(value_f);
+                    }
+                }
                 Role::Ignore => {}
             }
             Ok(())
@@ -924,7 +975,12 @@ fn read_vertices<B: Body>(body: &mut B, element: &Element, plan: &VertexPlan) ->
             probs.extend_from_slice(&row);
         }
     }
-    Ok(PointCloud { points, colors, probabilities: probs.map(|p| (k, p)) })
+    Ok(PointCloud {
+        points,
+        colors,
+        probabilities: probs.map(|p| (k, p)),
+        extra: plan.extras.iter().cloned().zip(extras).collect(),
+    })
 }
 
 struct BinaryBody<'a> {
@@ -1174,7 +1230,7 @@ mod tests {
             let values = (0..n).flat_map(|i| (0..classes).map(move |k| f64::from(i + k) * 0.125)).collect();
             (classes as usize, values)
         });
-        PointCloud { points, colors, probabilities }
+        PointCloud { points, colors, probabilities, extra: Vec::new() }
     }
 
     fn ascii(header: &str, body: &str) -> Vec<u8> {
@@ -1322,10 +1378,25 @@ mod tests {
     }
 
     #[test]
+    fn round_trip_with_extra_properties_and_bad_names_refused() -> TestResult {
+        let mut cloud = sample(5, true, 2);
+        cloud.extra =
+            vec![("u".into(), vec![0.0, 1.0, 2.0, 3.0, 319.0]), ("rope_s".into(), vec![-1.0, 0.25, 0.5, 0.75, 1.0])];
+        assert_eq!(parse(&encode(&cloud)?)?, cloud);
+        for (name, values) in [("x", 5), ("prob_0", 5), ("two words", 5), ("u", 4)] {
+            let mut bad = cloud.clone();
+            bad.extra = vec![(name.into(), vec![0.0; values])];
+            assert!(matches!(encode(&bad), Err(PlyError::ExtraName { .. } | PlyError::ExtraLength { .. })), "{name}");
+        }
+        Ok(())
+    }
+
+    #[test]
     fn round_trip_empty_clouds() -> TestResult {
         let empty = PointCloud::default();
         assert_eq!(parse(&to_bytes(&empty))?, empty);
-        let with_attributes = PointCloud { points: vec![], colors: Some(vec![]), probabilities: Some((2, vec![])) };
+        let with_attributes =
+            PointCloud { points: vec![], colors: Some(vec![]), probabilities: Some((2, vec![])), extra: Vec::new() };
         assert_eq!(parse(&to_bytes(&with_attributes))?, with_attributes);
         Ok(())
     }
@@ -1387,7 +1458,7 @@ mod tests {
     #[test]
     fn zero_vertices_are_allowed() -> TestResult {
         let header = format!("element vertex 0\n{XYZ}property uchar red\nproperty uchar green\nproperty uchar blue\n");
-        let expected = PointCloud { points: vec![], colors: Some(vec![]), probabilities: None };
+        let expected = PointCloud { points: vec![], colors: Some(vec![]), probabilities: None, extra: Vec::new() };
         assert_eq!(parse(&ascii(&header, ""))?, expected);
         assert_eq!(parse(&binary(&header, &[]))?, expected);
         // A header whose `end_header` is the last byte of the file.

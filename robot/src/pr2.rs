@@ -128,7 +128,7 @@ pub fn max_opening_m() -> f64 {
 
 /// Where the left tool frame rests at home, in `base_footprint` (metres): above the
 /// table's near half, clear of anything lying on it.
-pub const HOME_POSITION_M: [f64; 3] = [0.5, 0.3, 1.0];
+pub const HOME_POSITION_M: [f64; 3] = [0.35, 0.5, 1.0];
 
 /// The tool orientation that points the gripper straight down (tool x along world -z),
 /// fingers opening along world y.

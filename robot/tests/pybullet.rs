@@ -90,3 +90,18 @@ fn pr2_grasps_a_towel_corner_and_lifts_it() {
     let far = nodes[nodes.len() - 1];
     assert!((far.z - top).abs() < 0.03, "the far corner should stay on the table, at {:.3}", far.z);
 }
+
+#[test]
+fn generated_rope_scenes_have_the_configuration_their_step_asks_for() {
+    let mut sim = world();
+    let table = WorldConfig::default().table;
+    for step in ["1", "2", "3"] {
+        for seed in 0..3 {
+            let scene = lfd_robot::scene::generate(&mut sim, lfd_robot::scene::Task::Rope, step, seed, &table).unwrap();
+            let lfd_robot::scene::Truth::Rope(truth) = &scene.truth else { panic!("a rope scene") };
+            eprintln!("step {step} seed {seed}: {} after {} attempts", truth.pattern, scene.attempts);
+            let rope_points = scene.cloud.surface.iter().filter(|s| **s == lfd_robot::scene::Surface::Rope).count();
+            assert!(rope_points > 300, "the camera sees {rope_points} rope points");
+        }
+    }
+}

@@ -22,6 +22,8 @@ pub struct Args {
 pub enum What {
     /// Registration: exact pairs, screening throughput and ranking, on synthetic ropes.
     Registration(RegistrationArgs),
+    /// Robot: IK round trips, PR2 + rope simulation speed, head camera rate.
+    Robot(super::bench_robot::RobotArgs),
 }
 
 /// Arguments of `lfd bench registration`.
@@ -45,6 +47,7 @@ pub struct RegistrationArgs {
 pub fn run(args: &Args) -> Result<()> {
     match &args.what {
         What::Registration(a) => registration(a),
+        What::Robot(a) => super::bench_robot::run(a),
     }
 }
 

@@ -85,6 +85,7 @@ pub fn run(args: &Args) -> Result<()> {
             points: points.to_vec(),
             colors: None,
             probabilities: Some((CLASSES, labels.to_vec())),
+            extra: Vec::new(),
         })
     };
     let paths: Vec<PathBuf> = [

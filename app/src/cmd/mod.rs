@@ -1,8 +1,10 @@
 //! One module per subcommand.
 
 pub mod bench;
+pub mod bench_robot;
 pub mod demo;
 pub mod fit;
 pub mod rank;
 pub mod register;
+pub mod scene;
 pub mod warp;

@@ -122,7 +122,7 @@ impl Default for WorldConfig {
         Self {
             time_step_secs: 1.0 / 240.0,
             torso_m: 0.2,
-            head_pan_tilt_rad: [0.0, 0.85],
+            head_pan_tilt_rad: [0.0, 1.0],
             table: Table::default(),
             camera: CameraSpec::default(),
             gui: false,

@@ -249,9 +249,12 @@ impl PyBullet {
         let visual_args = size.copy().map_err(python_error(shape))?;
         visual_args.set_item("rgbaColor", rgba).map_err(python_error(shape))?;
         if shape == "GEOM_CAPSULE" {
-            // Visual capsules take `length` where collision ones take `height`.
+            // Visual capsules take `length` where collision ones take `height`; drawn a
+            // little longer, neighbouring capsules overlap into one smooth rope.
             if let Some(h) = visual_args.get_item("height").map_err(python_error(shape))? {
-                visual_args.set_item("length", h).map_err(python_error(shape))?;
+                let r: f64 = size.get_item("radius").ok().flatten().and_then(|r| r.extract().ok()).unwrap_or(0.0);
+                let h: f64 = h.extract().map_err(python_error(shape))?;
+                visual_args.set_item("length", h + 2.0 * r).map_err(python_error(shape))?;
                 visual_args.del_item("height").map_err(python_error(shape))?;
             }
         }

@@ -83,22 +83,21 @@ fn start() -> Result<(), String> {
             ffi::PyEval_SaveThread();
         }
     }
-    // PyBullet prints its build time on stdout when imported, which would corrupt the
-    // output of `--json` commands: import it with stdout sent to /dev/null.
+    // PyBullet prints its build time on stderr when imported, noise in every command's
+    // output: import it with stderr sent to /dev/null (a failed import still raises).
     Python::attach(|py| {
         py.run(IMPORT_QUIETLY, None, None).map_err(|e| missing(&format!("cannot import its packages: {e}")))
     })
 }
 
 const IMPORT_QUIETLY: &CStr = c"
-import ctypes, os
-saved, null = os.dup(1), os.open(os.devnull, os.O_WRONLY)
-os.dup2(null, 1)
+import os
+saved, null = os.dup(2), os.open(os.devnull, os.O_WRONLY)
+os.dup2(null, 2)
 try:
     import numpy, pybullet, pybullet_data
 finally:
-    ctypes.CDLL(None).fflush(None)
-    os.dup2(saved, 1)
+    os.dup2(saved, 2)
     os.close(saved)
     os.close(null)
 ";
