@@ -21,13 +21,19 @@ fn bare_table_cloud_lies_on_the_table_plane() {
     let frame = sim.capture().unwrap();
     let cloud = frame.cloud();
     let table = sim.object_ids().table;
-    let top = WorldConfig::default().table.top_z_m;
+    let spec = WorldConfig::default().table;
+    // Pixels of the table body over its top face (its front face is in view too).
+    let over_top = |p: &Point3<f64>| {
+        p.x > spec.x_m[0] + 0.01 && p.x < spec.x_m[1] - 0.01 && p.y > spec.y_m[0] + 0.01 && p.y < spec.y_m[1] - 0.01
+    };
     let on_table: Vec<f64> = cloud
         .points
         .iter()
         .zip(&cloud.pixels)
-        .filter(|(_, px)| frame.segmentation[(px[1] * frame.intrinsics.width + px[0]) as usize].map(|s| s.0) == table)
-        .map(|(p, _)| (p.z - top).abs())
+        .filter(|(p, px)| {
+            frame.segmentation[(px[1] * frame.intrinsics.width + px[0]) as usize].map(|s| s.0) == table && over_top(p)
+        })
+        .map(|(p, _)| (p.z - spec.top_z_m).abs())
         .collect();
     assert!(on_table.len() > 20_000, "the camera sees {} table points", on_table.len());
     let within = on_table.iter().filter(|&&d| d < 0.005).count() as f64 / on_table.len() as f64;
@@ -93,15 +99,31 @@ fn pr2_grasps_a_towel_corner_and_lifts_it() {
 
 #[test]
 fn generated_rope_scenes_have_the_configuration_their_step_asks_for() {
+    use lfd_robot::scene::{Surface, Task, Truth, generate, rope::RopeStep};
     let mut sim = world();
     let table = WorldConfig::default().table;
-    for step in ["1", "2", "3"] {
-        for seed in 0..3 {
-            let scene = lfd_robot::scene::generate(&mut sim, lfd_robot::scene::Task::Rope, step, seed, &table).unwrap();
-            let lfd_robot::scene::Truth::Rope(truth) = &scene.truth else { panic!("a rope scene") };
-            eprintln!("step {step} seed {seed}: {} after {} attempts", truth.pattern, scene.attempts);
-            let rope_points = scene.cloud.surface.iter().filter(|s| **s == lfd_robot::scene::Surface::Rope).count();
+    let seeds = 20;
+    for step in RopeStep::ALL {
+        let (mut made, mut first_try) = (0, 0);
+        for seed in 0..seeds {
+            let Ok(scene) = generate(&mut sim, Task::Rope, &step.number().to_string(), seed, &table) else { continue };
+            let Truth::Rope(truth) = &scene.truth else { panic!("a rope scene") };
+            // Whatever the generator returns is what was asked.
+            assert!(truth.is_as_asked(step) && truth.knot_determinant == 1, "{step:?} seed {seed}: {}", truth.pattern);
+            let rope_points = scene.cloud.surface.iter().filter(|s| **s == Surface::Rope).count();
             assert!(rope_points > 300, "the camera sees {rope_points} rope points");
+            assert!(
+                scene
+                    .cloud
+                    .rope_s_m
+                    .iter()
+                    .zip(&scene.cloud.surface)
+                    .all(|(s, k)| (*k == Surface::Rope) == (*s >= 0.0))
+            );
+            made += 1;
+            first_try += usize::from(scene.attempts == 1);
         }
+        eprintln!("{step:?}: {made} of {seeds} seeds made, {first_try} on the first layout");
+        assert!(made * 100 >= 95 * seeds as usize, "{step:?}: only {made} of {seeds} seeds gave a scene");
     }
 }

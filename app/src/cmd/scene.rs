@@ -111,7 +111,7 @@ fn run_generate(args: &GenerateArgs) -> Result<()> {
 /// Writes the scene into a fresh sibling directory and renames it into place, so that
 /// `dir` either does not exist or holds the whole scene.
 fn write_scene(dir: &Path, scene: &Scene, time_step_secs: f64) -> Result<()> {
-    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
+    let name = dir.file_name().map_or_else(|| "scene".into(), |n| n.to_string_lossy().into_owned());
     let parent = dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
     let partial = parent.join(format!(".{name}.partial-{}", std::process::id()));

@@ -222,7 +222,7 @@ pub fn label(frame: &CameraFrame, ids: &ObjectIds, truth: &Truth, rope: &RopeSpe
                         .min_by(|x, y| x.1.total_cmp(&y.1))
                         .map_or(0, |(k, _)| k);
                     let (i, j) = t.grid(nearest);
-                    grid = [i as i32, j as i32];
+                    grid = [i32::try_from(i).unwrap_or(-1), i32::try_from(j).unwrap_or(-1)];
                 }
             }
         }

@@ -1,0 +1,163 @@
+//! Teleop primitives on a kinematic stand-in for the simulator: no Python needed.
+
+use lfd_robot::camera::CameraFrame;
+use lfd_robot::pr2::{Arm, Pr2};
+use lfd_robot::sim::{Held, ObjectIds, RopeSpec, Simulator, TowelSpec};
+use lfd_robot::teleop::{Jog, JogFrame, MotionParams, home, jog, jogged, tool_pose};
+use lfd_robot::{RobotError, kinematics::random_configuration};
+use nalgebra::{Isometry3, Point3, Vector3};
+use rand::SeedableRng;
+
+/// Joints follow their targets at their velocity limits; nothing else exists.
+struct Kinematic {
+    pr2: Pr2,
+    q: [Vec<f64>; 2],
+    target: [Vec<f64>; 2],
+    steps: usize,
+    fastest_rad_per_s: f64,
+}
+
+impl Kinematic {
+    fn new() -> Self {
+        let pr2 = Pr2::builtin().expect("built-in PR2");
+        let home = |arm| pr2.home_configuration(arm, 0.2).expect("home");
+        let q = [home(Arm::Left), home(Arm::Right)];
+        Self { pr2, target: q.clone(), q, steps: 0, fastest_rad_per_s: 0.0 }
+    }
+}
+
+impl Simulator for Kinematic {
+    fn time_step_secs(&self) -> f64 {
+        1.0 / 240.0
+    }
+    fn time_secs(&self) -> f64 {
+        self.steps as f64 / 240.0
+    }
+    fn step(&mut self, steps: usize) -> Result<(), RobotError> {
+        for _ in 0..steps {
+            for arm in Arm::BOTH {
+                let chain = self.pr2.arm(arm);
+                for (k, j) in chain.joints.iter().enumerate() {
+                    let max = j.velocity_limit / 240.0;
+                    let delta = (self.target[arm.index()][k] - self.q[arm.index()][k]).clamp(-max, max);
+                    self.fastest_rad_per_s = self.fastest_rad_per_s.max(delta.abs() * 240.0 / j.velocity_limit);
+                    self.q[arm.index()][k] += delta;
+                }
+            }
+            self.steps += 1;
+        }
+        Ok(())
+    }
+    fn pr2(&self) -> &Pr2 {
+        &self.pr2
+    }
+    fn torso_m(&self) -> f64 {
+        0.2
+    }
+    fn arm_joints(&self, arm: Arm) -> Result<Vec<f64>, RobotError> {
+        Ok(self.q[arm.index()].clone())
+    }
+    fn reset_arm(&mut self, arm: Arm, q: &[f64]) -> Result<(), RobotError> {
+        self.q[arm.index()] = q.to_vec();
+        self.target[arm.index()] = q.to_vec();
+        Ok(())
+    }
+    fn command_arm(&mut self, arm: Arm, q: &[f64]) -> Result<(), RobotError> {
+        self.pr2.arm(arm).check("target", q, 1e-9)?;
+        self.target[arm.index()] = q.to_vec();
+        Ok(())
+    }
+    fn command_gripper(&mut self, _: Arm, _: f64) -> Result<(), RobotError> {
+        Ok(())
+    }
+    fn gripper_opening(&self, _: Arm) -> Result<f64, RobotError> {
+        Ok(0.08)
+    }
+    fn close_gripper(&mut self, _: Arm) -> Result<Option<Held>, RobotError> {
+        Ok(None)
+    }
+    fn held(&self, _: Arm) -> Option<Held> {
+        None
+    }
+    fn add_rope(&mut self, _: &RopeSpec, _: &[Point3<f64>]) -> Result<(), RobotError> {
+        Err(RobotError::Simulator("no ropes here".into()))
+    }
+    fn rope_centre_line(&self) -> Result<Option<Vec<Point3<f64>>>, RobotError> {
+        Ok(None)
+    }
+    fn add_towel(&mut self, _: &TowelSpec, _: &Isometry3<f64>) -> Result<(), RobotError> {
+        Err(RobotError::Simulator("no towels here".into()))
+    }
+    fn towel_nodes(&self) -> Result<Option<Vec<Point3<f64>>>, RobotError> {
+        Ok(None)
+    }
+    fn hold_towel_nodes(&mut self, _: &[usize], _: &Point3<f64>) -> Result<(), RobotError> {
+        Ok(())
+    }
+    fn move_towel_handle(&mut self, _: &Point3<f64>) -> Result<(), RobotError> {
+        Ok(())
+    }
+    fn clear_objects(&mut self) -> Result<(), RobotError> {
+        Ok(())
+    }
+    fn capture(&mut self) -> Result<CameraFrame, RobotError> {
+        Err(RobotError::Simulator("no camera here".into()))
+    }
+    fn object_ids(&self) -> ObjectIds {
+        ObjectIds::default()
+    }
+}
+
+#[test]
+fn jogs_move_the_tool_by_the_asked_amount_in_either_frame() {
+    let mut sim = Kinematic::new();
+    let params = MotionParams::default();
+    for (frame, translation, rotation) in [
+        (JogFrame::World, [0.05, 0.0, 0.0], [0.0; 3]),
+        (JogFrame::World, [0.0, -0.03, 0.02], [0.0, 0.0, 0.3]),
+        (JogFrame::Tool, [0.02, 0.01, 0.0], [0.2, 0.0, 0.0]),
+    ] {
+        let before = tool_pose(&sim, Arm::Left).unwrap();
+        let step = Jog { translation_m: translation, rotation_rad: rotation, frame };
+        let want = jogged(&before, &step);
+        jog(&mut sim, Arm::Left, &step, &params).unwrap();
+        let after = tool_pose(&sim, Arm::Left).unwrap();
+        assert!((after.translation.vector - want.translation.vector).norm() < 1e-3, "{frame:?}");
+        assert!(after.rotation.angle_to(&want.rotation) < 0.01, "{frame:?}");
+    }
+    // A tool-frame jog along x moves along the gripper's own axis (pointing down at home).
+    let before = tool_pose(&sim, Arm::Right).unwrap();
+    let forward =
+        jogged(&before, &Jog { translation_m: [0.1, 0.0, 0.0], rotation_rad: [0.0; 3], frame: JogFrame::Tool });
+    let moved = forward.translation.vector - before.translation.vector;
+    assert!((moved - before.rotation * Vector3::x() * 0.1).norm() < 1e-12);
+    // The motion never asked a joint to go faster than its velocity limit allows.
+    assert!(sim.fastest_rad_per_s <= 1.0 + 1e-9);
+}
+
+#[test]
+fn an_unreachable_jog_is_refused_and_nothing_moves() {
+    let mut sim = Kinematic::new();
+    let before = sim.arm_joints(Arm::Right).unwrap();
+    let err = jog(
+        &mut sim,
+        Arm::Right,
+        &Jog { translation_m: [2.0, 0.0, 0.0], rotation_rad: [0.0; 3], frame: JogFrame::World },
+        &MotionParams::default(),
+    )
+    .unwrap_err();
+    assert!(matches!(err, RobotError::Unreachable { .. }), "{err}");
+    assert_eq!(sim.arm_joints(Arm::Right).unwrap(), before);
+}
+
+#[test]
+fn home_returns_from_anywhere() {
+    let mut sim = Kinematic::new();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let q = random_configuration(sim.pr2.arm(Arm::Left), &mut rng);
+    sim.reset_arm(Arm::Left, &q).unwrap();
+    home(&mut sim, Arm::Left, &MotionParams::default()).unwrap();
+    let home_q = sim.pr2.home_configuration(Arm::Left, 0.2).unwrap();
+    let reached = sim.arm_joints(Arm::Left).unwrap();
+    assert!(reached.iter().zip(&home_q).all(|(a, b)| (a - b).abs() < 3e-3), "{reached:?} vs {home_q:?}");
+}

@@ -1,0 +1,183 @@
+//! End-to-end tests of `lfd scene` and `lfd bench robot`: scenes written whole or not at
+//! all, read back by independent code, and clear errors for bad input.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn lfd_with(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_lfd"));
+    command.args(args);
+    for (k, v) in env {
+        command.env(k, v);
+    }
+    command.output().expect("running lfd")
+}
+
+fn lfd(args: &[&str]) -> Output {
+    lfd_with(args, &[])
+}
+
+fn text(o: &Output) -> (String, String) {
+    (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+/// The PLY header's vertex count and property names.
+fn ply_header(path: &Path) -> (usize, Vec<String>) {
+    let bytes = std::fs::read(path).expect("reading cloud.ply");
+    let end = bytes.windows(11).position(|w| w == b"end_header\n").expect("a PLY header");
+    let header = String::from_utf8_lossy(&bytes[..end]).into_owned();
+    let n = header
+        .lines()
+        .find_map(|l| l.strip_prefix("element vertex "))
+        .and_then(|n| n.trim().parse().ok())
+        .expect("vertex count");
+    let names = header
+        .lines()
+        .filter_map(|l| l.strip_prefix("property "))
+        .filter_map(|l| l.split_whitespace().nth(1))
+        .map(String::from)
+        .collect();
+    (n, names)
+}
+
+#[test]
+fn rope_scene_is_written_whole_and_checks_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("scene");
+    let o =
+        lfd(&["scene", "generate", "--task", "rope", "--step", "2", "--seed", "11", "--out", out.to_str().unwrap()]);
+    let (stdout, stderr) = text(&o);
+    assert!(o.status.success(), "{stdout}{stderr}");
+    assert!(stderr.is_empty(), "nothing on stderr, got {stderr}");
+    for file in ["cloud.ply", "image.png", "depth.png", "scene.json"] {
+        assert!(out.join(file).is_file(), "{file} missing");
+    }
+    let png = std::fs::read(out.join("image.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let (n, names) = ply_header(&out.join("cloud.ply"));
+    for name in ["x", "y", "z", "red", "green", "blue", "u", "v", "surface", "rope_s"] {
+        assert!(names.iter().any(|p| p == name), "cloud.ply lacks {name}: {names:?}");
+    }
+    let scene: Value = serde_json::from_slice(&std::fs::read(out.join("scene.json")).unwrap()).unwrap();
+    assert_eq!(scene["cloud"]["points"].as_u64(), Some(n as u64));
+    assert_eq!(scene["truth"]["pattern"], "OU");
+    assert_eq!(scene["truth"]["centre_line"].as_array().map(Vec::len), Some(41));
+    assert!(scene["camera"]["fx"].as_f64().unwrap() > 100.0);
+    let o = lfd(&["scene", "check", out.to_str().unwrap(), "--json"]);
+    let (stdout, stderr) = text(&o);
+    assert!(o.status.success(), "{stdout}{stderr}");
+    let check: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(check["pattern"], "OU");
+    assert_eq!(check["knot_determinant"], 1);
+    // Only the scene directory: no leftover partial directory beside it.
+    let entries: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(entries.len(), 1);
+}
+
+#[test]
+fn scene_check_reports_a_tampered_scene_and_bad_fields() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("scene");
+    assert!(
+        lfd(&["scene", "generate", "--task", "rope", "--step", "3", "--seed", "2", "--out", out.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let path = out.join("scene.json");
+    let mut scene: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    scene["truth"]["pattern"] = Value::from("OU");
+    std::fs::write(&path, serde_json::to_vec(&scene).unwrap()).unwrap();
+    let o = lfd(&["scene", "check", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("OUUO"), "{}", text(&o).1);
+    scene["truth"]["centre_line"][3] = Value::from("here");
+    std::fs::write(&path, serde_json::to_vec(&scene).unwrap()).unwrap();
+    let o = lfd(&["scene", "check", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("truth.centre_line[3]"), "{}", text(&o).1);
+    std::fs::write(&path, "{").unwrap();
+    let o = lfd(&["scene", "check", out.to_str().unwrap()]);
+    assert!(text(&o).1.contains("scene.json"), "{}", text(&o).1);
+}
+
+#[test]
+fn bad_scene_requests_fail_clearly_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("scene");
+    let out_s = out.to_str().unwrap();
+    let cases: [(&[&str], i32, &str); 3] = [
+        (&["--task", "cloth", "--step", "1"], 2, "rope or towel"),
+        (&["--task", "rope", "--step", "4"], 2, "rope step `4`"),
+        (&["--task", "towel", "--step", "wet"], 2, "flat (1), folded (2) or crumpled (3)"),
+    ];
+    for (args, code, words) in cases {
+        let mut all = vec!["scene", "generate", "--out", out_s];
+        all.extend_from_slice(args);
+        let o = lfd(&all);
+        assert_eq!(o.status.code(), Some(code), "{args:?}: {}", text(&o).1);
+        assert!(text(&o).1.contains(words), "{args:?}: {}", text(&o).1);
+        assert!(!out.exists());
+    }
+    // An existing output is never touched.
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("keep.txt"), "mine").unwrap();
+    let o = lfd(&["scene", "generate", "--task", "rope", "--step", "1", "--out", out_s]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).1.contains("already exists"));
+    assert_eq!(std::fs::read_to_string(out.join("keep.txt")).unwrap(), "mine");
+    std::fs::remove_dir_all(&out).unwrap();
+    // A malformed robot description names the file.
+    let urdf = dir.path().join("broken.urdf");
+    std::fs::write(&urdf, "<robot name='pr2'><link name='base_footprint'/>").unwrap();
+    let o =
+        lfd(&["scene", "generate", "--task", "rope", "--step", "1", "--out", out_s, "--urdf", urdf.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("broken.urdf"), "{}", text(&o).1);
+    assert!(!out.exists());
+    // Without the Python environment the message says what to do.
+    let o = lfd_with(
+        &["scene", "generate", "--task", "rope", "--step", "1", "--out", out_s],
+        &[("LFD_PYTHON", "/nonexistent/python")],
+    );
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("make setup"), "{}", text(&o).1);
+    assert!(!out.exists());
+}
+
+#[test]
+fn towel_scenes_carry_grid_coordinates() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("towel");
+    let o = lfd(&[
+        "scene",
+        "generate",
+        "--task",
+        "towel",
+        "--step",
+        "folded",
+        "--seed",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let scene: Value = serde_json::from_slice(&std::fs::read(out.join("scene.json")).unwrap()).unwrap();
+    assert_eq!(scene["truth"]["state"], "folded");
+    let n = scene["truth"]["nodes_per_side"].as_u64().unwrap() as usize;
+    assert_eq!(scene["truth"]["nodes"].as_array().map(Vec::len), Some(n * n));
+    let (_, names) = ply_header(&out.join("cloud.ply"));
+    assert!(names.iter().any(|p| p == "towel_row") && names.iter().any(|p| p == "towel_col"));
+}
+
+#[test]
+fn robot_bench_reports_its_figures() {
+    let o = lfd(&["bench", "robot", "--ik-samples", "50", "--sim-secs", "0.5", "--frames", "2", "--json"]);
+    let (stdout, stderr) = text(&o);
+    assert!(o.status.success(), "{stderr}");
+    let v: Value = serde_json::from_str(&stdout).unwrap();
+    assert!(v["ik_converged"].as_f64().unwrap() > 0.9);
+    assert!(v["sim_real_time_factor"].as_f64().unwrap() > 0.0);
+    assert!(v["camera_points"].as_u64().unwrap() > 10_000);
+}
