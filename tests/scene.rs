@@ -181,3 +181,57 @@ fn robot_bench_reports_its_figures() {
     assert!(v["sim_real_time_factor"].as_f64().unwrap() > 0.0);
     assert!(v["camera_points"].as_u64().unwrap() > 10_000);
 }
+
+#[test]
+fn any_pr2_description_can_be_used_and_pybullet_errors_carry_its_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let reference = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/assets/pr2_description/pr2.urdf");
+    if reference.exists() {
+        let out = dir.path().join("with-reference");
+        let o = lfd(&[
+            "scene",
+            "generate",
+            "--task",
+            "rope",
+            "--step",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+            "--urdf",
+            reference.to_str().unwrap(),
+        ]);
+        let (stdout, stderr) = text(&o);
+        assert!(o.status.success(), "{stderr}");
+        assert!(
+            stderr.is_empty() && stdout.lines().count() == 1,
+            "PyBullet's warnings must not leak: {stdout}{stderr}"
+        );
+    } else {
+        eprintln!("SKIPPED the full-mesh PR2: {} is absent", reference.display());
+    }
+    // lfd's own description with a mesh that does not exist: urdf-rs reads it, PyBullet refuses it.
+    let text_urdf =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../robot/assets/pr2.urdf")).unwrap();
+    let start = text_urdf.find("<box size=").unwrap();
+    let end = start + text_urdf[start..].find("/>").unwrap() + 2;
+    let broken = format!("{}<mesh filename=\"missing.stl\"/>{}", &text_urdf[..start], &text_urdf[end..]);
+    let urdf = dir.path().join("meshless.urdf");
+    std::fs::write(&urdf, broken).unwrap();
+    let out = dir.path().join("scene");
+    let o = lfd(&[
+        "scene",
+        "generate",
+        "--task",
+        "rope",
+        "--step",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+        "--urdf",
+        urdf.to_str().unwrap(),
+    ]);
+    let (_, stderr) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("pybullet: loadURDF") && stderr.contains("Cannot load URDF"), "{stderr}");
+    assert!(!out.exists());
+}

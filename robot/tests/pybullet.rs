@@ -127,3 +127,25 @@ fn generated_rope_scenes_have_the_configuration_their_step_asks_for() {
         assert!(made * 100 >= 95 * seeds as usize, "{step:?}: only {made} of {seeds} seeds gave a scene");
     }
 }
+
+#[test]
+fn the_same_seed_gives_the_same_scene_after_a_reset() {
+    use lfd_robot::scene::{Task, Truth, generate};
+    let mut sim = world();
+    let table = WorldConfig::default().table;
+    let line = |sim: &mut PyBullet| {
+        let scene = generate(sim, Task::Rope, "2", 9, &table).unwrap();
+        let Truth::Rope(t) = scene.truth else { panic!("a rope scene") };
+        (t.centre_line, scene.frame.rgb)
+    };
+    let first = line(&mut sim);
+    // Move an arm and grasp nothing, then reset: the world is as built.
+    let home = sim.pr2().home_configuration(Arm::Left, sim.torso_m()).unwrap();
+    sim.command_arm(Arm::Left, &[0.5, 0.0, 0.0, -0.5, 0.0, -0.5, 0.0]).unwrap();
+    sim.step(100).unwrap();
+    sim.reset().unwrap();
+    assert!(sim.time_secs().abs() < 1e-12 && sim.rope_centre_line().unwrap().is_none());
+    let again = sim.arm_joints(Arm::Left).unwrap();
+    assert!(home.iter().zip(&again).all(|(a, b)| (a - b).abs() < 1e-9));
+    assert_eq!(line(&mut sim), first, "same seed, same rope and same image");
+}

@@ -33,6 +33,10 @@ impl Simulator for Kinematic {
     fn time_secs(&self) -> f64 {
         self.steps as f64 / 240.0
     }
+    fn reset(&mut self) -> Result<(), RobotError> {
+        *self = Self::new();
+        Ok(())
+    }
     fn step(&mut self, steps: usize) -> Result<(), RobotError> {
         for _ in 0..steps {
             for arm in Arm::BOTH {

@@ -146,6 +146,11 @@ pub trait Simulator {
     fn time_step_secs(&self) -> f64;
     /// Simulated time since the world was built, seconds.
     fn time_secs(&self) -> f64;
+    /// Rebuilds the world as it was made: no objects, arms at home, grippers open, time 0.
+    ///
+    /// # Errors
+    /// When the simulator fails.
+    fn reset(&mut self) -> Result<(), RobotError>;
     /// Advances the physics by `steps` time steps.
     ///
     /// # Errors

@@ -10,9 +10,9 @@ use std::path::PathBuf;
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use pyo3::buffer::PyBuffer;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyModule};
+use pyo3::types::{PyDict, PyModule, PyTuple};
 
-use super::python::{python_error, with_python};
+use super::python::{python_error, quietly, with_python};
 use super::{Held, ObjectIds, RopeSpec, Simulator, TowelSpec, WorldConfig};
 use crate::camera::{CameraFrame, gl_view, linear_depth};
 use crate::error::RobotError;
@@ -71,6 +71,7 @@ pub struct PyBullet {
     grasps: [Option<(Held, Vec<i32>)>; 2],
     steps: u64,
     cache_dir: PathBuf,
+    urdf: PathBuf,
 }
 
 impl PyBullet {
@@ -108,8 +109,9 @@ impl PyBullet {
                 grasps: [None, None],
                 steps: 0,
                 cache_dir,
+                urdf,
             };
-            sim.build(py, &urdf)?;
+            sim.build(py)?;
             Ok(sim)
         })
     }
@@ -130,7 +132,8 @@ impl PyBullet {
         self.p.bind(py).getattr(name).and_then(|c| c.extract()).map_err(python_error(name))
     }
 
-    fn build(&mut self, py: Python<'_>, urdf: &std::path::Path) -> Result<(), RobotError> {
+    fn build(&mut self, py: Python<'_>) -> Result<(), RobotError> {
+        let urdf = self.urdf.clone();
         let deformable = self.constant(py, "RESET_USE_DEFORMABLE_WORLD")?;
         self.call(py, "resetSimulation", (), Some(kwargs!(py; "flags" => deformable)))?;
         self.call(py, "setGravity", (0.0, 0.0, -9.81), None)?;
@@ -157,15 +160,11 @@ impl PyBullet {
         self.call(py, "changeDynamics", (self.table, -1), Some(kwargs!(py; "lateralFriction" => 0.8)))?;
 
         let path = urdf.to_string_lossy().into_owned();
-        self.robot = self
-            .call(
-                py,
-                "loadURDF",
-                (path,),
-                Some(kwargs!(py; "basePosition" => [0.0, 0.0, 0.0], "useFixedBase" => true)),
-            )?
-            .extract()
-            .map_err(python_error("loadURDF"))?;
+        let load = self.p.bind(py).getattr("loadURDF").map_err(python_error("loadURDF"))?;
+        let args = PyTuple::new(py, [path]).map_err(python_error("loadURDF"))?;
+        let kwargs =
+            kwargs!(py; "basePosition" => [0.0, 0.0, 0.0], "useFixedBase" => true, "physicsClientId" => self.client);
+        self.robot = quietly(py, &load, args, kwargs).and_then(|id| id.extract()).map_err(python_error("loadURDF"))?;
         let joints = self.joint_table(py)?;
         let index = |name: &str| {
             joints.get(name).copied().ok_or_else(|| {
@@ -427,6 +426,11 @@ impl Simulator for PyBullet {
 
     fn time_secs(&self) -> f64 {
         self.steps as f64 * self.config.time_step_secs
+    }
+
+    fn reset(&mut self) -> Result<(), RobotError> {
+        (self.rope, self.towel, self.grasps, self.steps) = (None, None, [None, None], 0);
+        with_python(|py| self.build(py))
     }
 
     fn step(&mut self, steps: usize) -> Result<(), RobotError> {

@@ -83,24 +83,52 @@ fn start() -> Result<(), String> {
             ffi::PyEval_SaveThread();
         }
     }
-    // PyBullet prints its build time on stderr when imported, noise in every command's
-    // output: import it with stderr sent to /dev/null (a failed import still raises).
     Python::attach(|py| {
-        py.run(IMPORT_QUIETLY, None, None).map_err(|e| missing(&format!("cannot import its packages: {e}")))
+        PyModule::from_code(py, QUIET, c"lfd_quiet.py", c"lfd_quiet")
+            .and_then(|m| m.getattr("import_packages")?.call0())
+            .map(|_| ())
+            .map_err(|e| missing(&format!("cannot import its packages: {e}")))
     })
 }
 
-const IMPORT_QUIETLY: &CStr = c"
-import os
-saved, null = os.dup(2), os.open(os.devnull, os.O_WRONLY)
-os.dup2(null, 2)
-try:
-    import numpy, pybullet, pybullet_data
-finally:
-    os.dup2(saved, 2)
-    os.close(saved)
-    os.close(null)
+/// PyBullet prints to stdout and stderr from C (its build time on import, a warning per
+/// link without inertia when loading a description), which would mix with lfd's own
+/// output and break `--json`: `quietly` runs a call with both sent to /dev/null. A failed
+/// call still raises, and its exception becomes the error.
+const QUIET: &CStr = c"
+import ctypes, os
+
+_libc = ctypes.CDLL(None)
+
+def quietly(function, args=(), kwargs=None):
+    _libc.fflush(None)
+    saved = os.dup(1), os.dup(2)
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 1)
+    os.dup2(null, 2)
+    try:
+        return function(*args, **(kwargs or {}))
+    finally:
+        _libc.fflush(None)
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, null):
+            os.close(fd)
+
+def import_packages():
+    import importlib
+    for name in ('numpy', 'pybullet', 'pybullet_data'):
+        quietly(importlib.import_module, (name,))
 ";
+/// Calls `function(*args, **kwargs)` with the process's stdout and stderr silenced.
+pub(crate) fn quietly<'py>(
+    py: Python<'py>,
+    function: &Bound<'py, PyAny>,
+    args: Bound<'py, pyo3::types::PyTuple>,
+    kwargs: Bound<'py, pyo3::types::PyDict>,
+) -> PyResult<Bound<'py, PyAny>> {
+    py.import("lfd_quiet")?.getattr("quietly")?.call1((function, args, kwargs))
+}
 
 /// A Python exception as a [`RobotError::Python`] naming the call that raised it.
 pub(crate) fn python_error(call: &str) -> impl Fn(PyErr) -> RobotError + '_ {
