@@ -19,6 +19,14 @@ fn lfd(args: &[&str]) -> Output {
     lfd_with(args, &[])
 }
 
+/// `lfd scene generate --task TASK --step STEP --out OUT` plus `extra` flags.
+fn generate(task: &str, step: &str, out: &Path, extra: &[&str]) -> Output {
+    let mut args =
+        vec!["scene", "generate", "--task", task, "--step", step, "--out", out.to_str().expect("a UTF-8 path")];
+    args.extend_from_slice(extra);
+    lfd(&args)
+}
+
 fn text(o: &Output) -> (String, String) {
     (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
 }
@@ -46,8 +54,7 @@ fn ply_header(path: &Path) -> (usize, Vec<String>) {
 fn rope_scene_is_written_whole_and_checks_out() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("scene");
-    let o =
-        lfd(&["scene", "generate", "--task", "rope", "--step", "2", "--seed", "11", "--out", out.to_str().unwrap()]);
+    let o = generate("rope", "2", &out, &["--seed", "11"]);
     let (stdout, stderr) = text(&o);
     assert!(o.status.success(), "{stdout}{stderr}");
     assert!(stderr.is_empty(), "nothing on stderr, got {stderr}");
@@ -80,11 +87,7 @@ fn rope_scene_is_written_whole_and_checks_out() {
 fn scene_check_reports_a_tampered_scene_and_bad_fields() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("scene");
-    assert!(
-        lfd(&["scene", "generate", "--task", "rope", "--step", "3", "--seed", "2", "--out", out.to_str().unwrap()])
-            .status
-            .success()
-    );
+    assert!(generate("rope", "3", &out, &["--seed", "2"]).status.success());
     let path = out.join("scene.json");
     let mut scene: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
     scene["truth"]["pattern"] = Value::from("OU");
@@ -123,7 +126,7 @@ fn bad_scene_requests_fail_clearly_and_write_nothing() {
     // An existing output is never touched.
     std::fs::create_dir(&out).unwrap();
     std::fs::write(out.join("keep.txt"), "mine").unwrap();
-    let o = lfd(&["scene", "generate", "--task", "rope", "--step", "1", "--out", out_s]);
+    let o = generate("rope", "1", &out, &[]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).1.contains("already exists"));
     assert_eq!(std::fs::read_to_string(out.join("keep.txt")).unwrap(), "mine");
@@ -131,8 +134,7 @@ fn bad_scene_requests_fail_clearly_and_write_nothing() {
     // A malformed robot description names the file.
     let urdf = dir.path().join("broken.urdf");
     std::fs::write(&urdf, "<robot name='pr2'><link name='base_footprint'/>").unwrap();
-    let o =
-        lfd(&["scene", "generate", "--task", "rope", "--step", "1", "--out", out_s, "--urdf", urdf.to_str().unwrap()]);
+    let o = generate("rope", "1", &out, &["--urdf", urdf.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o).1.contains("broken.urdf"), "{}", text(&o).1);
     assert!(!out.exists());
@@ -150,18 +152,7 @@ fn bad_scene_requests_fail_clearly_and_write_nothing() {
 fn towel_scenes_carry_grid_coordinates() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("towel");
-    let o = lfd(&[
-        "scene",
-        "generate",
-        "--task",
-        "towel",
-        "--step",
-        "folded",
-        "--seed",
-        "3",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = generate("towel", "folded", &out, &["--seed", "3"]);
     assert!(o.status.success(), "{}", text(&o).1);
     let scene: Value = serde_json::from_slice(&std::fs::read(out.join("scene.json")).unwrap()).unwrap();
     assert_eq!(scene["truth"]["state"], "folded");
@@ -188,18 +179,7 @@ fn any_pr2_description_can_be_used_and_pybullet_errors_carry_its_message() {
     let reference = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/assets/pr2_description/pr2.urdf");
     if reference.exists() {
         let out = dir.path().join("with-reference");
-        let o = lfd(&[
-            "scene",
-            "generate",
-            "--task",
-            "rope",
-            "--step",
-            "1",
-            "--out",
-            out.to_str().unwrap(),
-            "--urdf",
-            reference.to_str().unwrap(),
-        ]);
+        let o = generate("rope", "1", &out, &["--urdf", reference.to_str().unwrap()]);
         let (stdout, stderr) = text(&o);
         assert!(o.status.success(), "{stderr}");
         assert!(
@@ -218,18 +198,7 @@ fn any_pr2_description_can_be_used_and_pybullet_errors_carry_its_message() {
     let urdf = dir.path().join("meshless.urdf");
     std::fs::write(&urdf, broken).unwrap();
     let out = dir.path().join("scene");
-    let o = lfd(&[
-        "scene",
-        "generate",
-        "--task",
-        "rope",
-        "--step",
-        "1",
-        "--out",
-        out.to_str().unwrap(),
-        "--urdf",
-        urdf.to_str().unwrap(),
-    ]);
+    let o = generate("rope", "1", &out, &["--urdf", urdf.to_str().unwrap()]);
     let (_, stderr) = text(&o);
     assert_eq!(o.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("pybullet: loadURDF") && stderr.contains("Cannot load URDF"), "{stderr}");

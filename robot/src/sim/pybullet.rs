@@ -284,23 +284,15 @@ impl PyBullet {
         Ok(())
     }
 
-    /// `world_from_link` of a robot link (its URDF frame).
-    fn link_pose(&self, py: Python<'_>, body: i32, link: i32) -> Result<Isometry3<f64>, RobotError> {
+    /// `world_from_link` of a robot link: its URDF frame, or with `at_com` its centre of
+    /// mass frame (the one PyBullet's constraints use).
+    fn link_pose(&self, py: Python<'_>, body: i32, link: i32, at_com: bool) -> Result<Isometry3<f64>, RobotError> {
         let state =
             self.call(py, "getLinkState", (body, link), Some(kwargs!(py; "computeForwardKinematics" => true)))?;
-        let position: [f64; 3] = state.get_item(4).and_then(|v| v.extract()).map_err(python_error("getLinkState"))?;
-        let orientation: [f64; 4] =
-            state.get_item(5).and_then(|v| v.extract()).map_err(python_error("getLinkState"))?;
-        Ok(isometry(position, orientation))
-    }
-
-    /// `world_from_com` of a robot link (the frame PyBullet's constraints use).
-    fn link_com_pose(&self, py: Python<'_>, body: i32, link: i32) -> Result<Isometry3<f64>, RobotError> {
-        let state =
-            self.call(py, "getLinkState", (body, link), Some(kwargs!(py; "computeForwardKinematics" => true)))?;
-        let position: [f64; 3] = state.get_item(0).and_then(|v| v.extract()).map_err(python_error("getLinkState"))?;
-        let orientation: [f64; 4] =
-            state.get_item(1).and_then(|v| v.extract()).map_err(python_error("getLinkState"))?;
+        let first = if at_com { 0 } else { 4 };
+        let item = |i: usize| state.get_item(i).map_err(python_error("getLinkState"));
+        let position: [f64; 3] = item(first)?.extract().map_err(python_error("getLinkState"))?;
+        let orientation: [f64; 4] = item(first + 1)?.extract().map_err(python_error("getLinkState"))?;
         Ok(isometry(position, orientation))
     }
 
@@ -513,9 +505,9 @@ impl Simulator for PyBullet {
         }
         let opening = self.gripper_opening(arm)?;
         let held = with_python(|py| {
-            let world_from_tool = self.link_pose(py, self.robot, self.tools[arm.index()])?;
+            let world_from_tool = self.link_pose(py, self.robot, self.tools[arm.index()], false)?;
             let palm = self.palms[arm.index()];
-            let world_from_palm = self.link_com_pose(py, self.robot, palm)?;
+            let world_from_palm = self.link_pose(py, self.robot, palm, true)?;
             if let Some(k) = self.rope_link_between_pads(py, &world_from_tool, opening)? {
                 let body = self.rope.as_ref().map_or(-1, |r| r.bodies[k]);
                 let palm_from_link = world_from_palm.inverse() * self.body_pose(py, body)?;
