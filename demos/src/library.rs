@@ -1,0 +1,287 @@
+//! The library: `<root>/<task>/<step>/<id>.mcap`, an index of what is there that is
+//! rebuilt when stale, a trash folder, and recovery of recordings cut short.
+//!
+//! The index (`index.json`) caches each demo's metadata keyed by its file's path, size and
+//! modification time; whatever no longer matches is read again. It is rewritten under an
+//! exclusive lock on `.index.lock` and replaced by rename, so concurrent writers and
+//! readers never see half an index, and a lost or damaged index is simply rebuilt.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::time::UNIX_EPOCH;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::DemoError;
+use crate::format::{self, METADATA_NAME};
+use crate::model::{DemoInfo, Scene, check_name};
+use crate::read::{Recovered, recover};
+use crate::write::{ArmSpec, DemoWriter, PARTIAL_SUFFIX};
+
+/// The index file's name.
+pub const INDEX: &str = "index.json";
+/// The trash folder's name.
+pub const TRASH: &str = ".trash";
+const INDEX_VERSION: u32 = 1;
+
+/// One demo as the index knows it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Entry {
+    /// What it is.
+    pub info: DemoInfo,
+    /// Last message time minus the start, nanoseconds.
+    pub duration_ns: u64,
+    /// Messages in the file.
+    pub messages: u64,
+    /// Path relative to the library root.
+    pub path: PathBuf,
+    /// File size, bytes.
+    pub size: u64,
+    /// Modification time, nanoseconds since the epoch.
+    pub mtime_ns: u128,
+}
+
+#[derive(Debug, Default, Serialize, Deserialize)]
+struct Index {
+    version: u32,
+    entries: Vec<Entry>,
+}
+
+/// A file that is in the library tree but is not a readable demo.
+#[derive(Debug)]
+pub struct Unreadable {
+    /// The file.
+    pub path: PathBuf,
+    /// Why.
+    pub error: DemoError,
+}
+
+/// A demo library rooted at a directory.
+#[derive(Debug, Clone)]
+pub struct Library {
+    root: PathBuf,
+}
+
+impl Library {
+    /// The library at `root` (created when a demo is first written).
+    #[must_use]
+    pub fn new(root: impl Into<PathBuf>) -> Self {
+        Self { root: root.into() }
+    }
+
+    /// Its root directory.
+    #[must_use]
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// Where the demo `info` lives.
+    #[must_use]
+    pub fn path_for(&self, info: &DemoInfo) -> PathBuf {
+        self.root.join(&info.task).join(&info.step).join(format!("{}.mcap", info.id))
+    }
+
+    /// Starts recording a demo into the library.
+    ///
+    /// # Errors
+    /// [`DemoError::Exists`] when any demo of the library has this id; otherwise as
+    /// [`DemoWriter::create`].
+    pub fn record(&self, info: DemoInfo, scene: Scene, arms: &[ArmSpec]) -> Result<DemoWriter, DemoError> {
+        info.validate()?;
+        if let Some(existing) = self.demo_files().into_iter().find(|p| file_id(p).as_deref() == Some(info.id.as_str()))
+        {
+            return Err(DemoError::Exists { path: existing });
+        }
+        DemoWriter::create(&self.path_for(&info), info, scene, arms)
+    }
+
+    /// Every finished demo file in the tree (not the trash), sorted.
+    fn demo_files(&self) -> Vec<PathBuf> {
+        self.files(|name| name.ends_with(".mcap"))
+    }
+
+    /// Every recording cut short (`*.mcap.partial`), sorted.
+    #[must_use]
+    pub fn partial_files(&self) -> Vec<PathBuf> {
+        self.files(|name| name.ends_with(&format!(".mcap{PARTIAL_SUFFIX}")))
+    }
+
+    fn files(&self, keep: impl Fn(&str) -> bool) -> Vec<PathBuf> {
+        let mut out = Vec::new();
+        for task in read_dirs(&self.root) {
+            for step in read_dirs(&task) {
+                let Ok(entries) = std::fs::read_dir(&step) else { continue };
+                for e in entries.flatten() {
+                    let path = e.path();
+                    if path.file_name().and_then(|n| n.to_str()).is_some_and(&keep) && path.is_file() {
+                        out.push(path);
+                    }
+                }
+            }
+        }
+        out.sort();
+        out
+    }
+
+    /// Every demo, from the index where it is fresh, reading the files that changed, and
+    /// the files that could not be read. Rewrites the index when anything changed.
+    ///
+    /// # Errors
+    /// [`DemoError::Io`] when the index cannot be written.
+    pub fn entries(&self) -> Result<(Vec<Entry>, Vec<Unreadable>), DemoError> {
+        let index_path = self.root.join(INDEX);
+        let old: Index = std::fs::read(&index_path)
+            .ok()
+            .and_then(|b| serde_json::from_slice(&b).ok())
+            .filter(|i: &Index| i.version == INDEX_VERSION)
+            .unwrap_or_default();
+        let cached: BTreeMap<PathBuf, Entry> = old.entries.iter().map(|e| (e.path.clone(), e.clone())).collect();
+        let (mut entries, mut unreadable, mut changed) = (Vec::new(), Vec::new(), false);
+        let files = self.demo_files();
+        for path in &files {
+            let relative = path.strip_prefix(&self.root).unwrap_or(path).to_path_buf();
+            let Ok((size, mtime_ns)) = stat(path) else { continue };
+            match cached.get(&relative) {
+                Some(e) if e.size == size && e.mtime_ns == mtime_ns => entries.push(e.clone()),
+                _ => {
+                    changed = true;
+                    match read_entry(path) {
+                        Ok((info, duration_ns, messages)) => {
+                            entries.push(Entry { info, duration_ns, messages, path: relative, size, mtime_ns })
+                        }
+                        Err(error) => unreadable.push(Unreadable { path: path.clone(), error }),
+                    }
+                }
+            }
+        }
+        changed |= entries.len() != old.entries.len();
+        if changed && self.root.is_dir() {
+            self.write_index(&Index { version: INDEX_VERSION, entries: entries.clone() })?;
+        }
+        Ok((entries, unreadable))
+    }
+
+    fn write_index(&self, index: &Index) -> Result<(), DemoError> {
+        let lock_path = self.root.join(".index.lock");
+        let lock = File::options()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&lock_path)
+            .map_err(DemoError::io(&lock_path, "opening the index lock"))?;
+        lock.lock().map_err(DemoError::io(&lock_path, "locking the index"))?;
+        let path = self.root.join(INDEX);
+        let tmp = self.root.join(format!(".{INDEX}.{}", std::process::id()));
+        let bytes = serde_json::to_vec(index).map_err(|e| DemoError::Io {
+            path: path.clone(),
+            action: "encoding the index",
+            source: e.into(),
+        })?;
+        std::fs::write(&tmp, bytes).map_err(DemoError::io(&tmp, "writing the index"))?;
+        std::fs::rename(&tmp, &path).map_err(DemoError::io(&path, "replacing the index"))
+    }
+
+    /// The demo with this id.
+    ///
+    /// # Errors
+    /// [`DemoError::NotFound`], or as [`Library::entries`].
+    pub fn find(&self, id: &str) -> Result<Entry, DemoError> {
+        let (entries, _) = self.entries()?;
+        entries
+            .into_iter()
+            .find(|e| e.info.id == id)
+            .ok_or_else(|| DemoError::NotFound { id: id.to_owned(), library: self.root.clone() })
+    }
+
+    /// The absolute path of an entry.
+    #[must_use]
+    pub fn absolute(&self, entry: &Entry) -> PathBuf {
+        self.root.join(&entry.path)
+    }
+
+    /// Moves the demo to the trash (`<root>/.trash/<task>/<step>/`), from where moving it
+    /// back restores it. Returns where it went.
+    ///
+    /// # Errors
+    /// [`DemoError::NotFound`] or [`DemoError::Io`].
+    pub fn remove(&self, id: &str) -> Result<PathBuf, DemoError> {
+        check_name("id", id)?;
+        let entry = self.find(id)?;
+        let from = self.absolute(&entry);
+        let dir = self.root.join(TRASH).join(&entry.info.task).join(&entry.info.step);
+        std::fs::create_dir_all(&dir).map_err(DemoError::io(&dir, "creating the trash folder"))?;
+        let mut to = dir.join(format!("{id}.mcap"));
+        let mut n = 1;
+        while to.exists() {
+            to = dir.join(format!("{id}.{n}.mcap"));
+            n += 1;
+        }
+        std::fs::rename(&from, &to).map_err(DemoError::io(&from, "moving the demo to the trash"))?;
+        crate::write::sync_dir(&from)?;
+        self.entries()?;
+        Ok(to)
+    }
+
+    /// Recovers every recording cut short; finished demos are not touched.
+    #[must_use]
+    pub fn recover_all(&self) -> Vec<(PathBuf, Result<Recovered, DemoError>)> {
+        self.partial_files()
+            .into_iter()
+            .map(|p| {
+                let r = recover(&p);
+                (p, r)
+            })
+            .collect()
+    }
+}
+
+fn read_dirs(dir: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
+    let mut out: Vec<PathBuf> = entries
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.is_dir() && !p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with('.')))
+        .collect();
+    out.sort();
+    out
+}
+
+fn file_id(path: &Path) -> Option<String> {
+    path.file_name()?.to_str()?.strip_suffix(".mcap").map(str::to_owned)
+}
+
+fn stat(path: &Path) -> std::io::Result<(u64, u128)> {
+    let m = std::fs::metadata(path)?;
+    let mtime = m.modified()?.duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+    Ok((m.len(), mtime))
+}
+
+/// A demo's metadata, duration and message count from its summary alone (no scene
+/// decoding), so that indexing is fast.
+fn read_entry(path: &Path) -> Result<(DemoInfo, u64, u64), DemoError> {
+    let bytes = std::fs::read(path).map_err(DemoError::io(path, "reading the demo"))?;
+    let summary = mcap::Summary::read(&bytes)
+        .map_err(|e| DemoError::corrupt(path, format!("summary: {e}")))?
+        .ok_or_else(|| DemoError::corrupt(path, "no summary: the file is not finished"))?;
+    let index = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == METADATA_NAME)
+        .ok_or_else(|| DemoError::corrupt(path, format!("no `{METADATA_NAME}` metadata: not an lfd demo")))?;
+    let metadata =
+        mcap::read::metadata(&bytes, index).map_err(|e| DemoError::corrupt(path, format!("metadata: {e}")))?;
+    let info = format::info_from_metadata(&metadata.metadata).map_err(|(field, message)| {
+        if field == "format_version" {
+            DemoError::Version { path: path.to_path_buf(), found: message, supported: crate::model::FORMAT_VERSION }
+        } else {
+            DemoError::corrupt(path, format!("metadata `{field}`: {message}"))
+        }
+    })?;
+    if file_id(path).as_deref() != Some(info.id.as_str()) {
+        return Err(DemoError::corrupt(path, format!("the file's name does not match its id `{}`", info.id)));
+    }
+    let stats = summary.stats.unwrap_or_default();
+    let duration_ns = stats.message_end_time.saturating_sub(info.created_unix_ns);
+    Ok((info, duration_ns, stats.message_count))
+}

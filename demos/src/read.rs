@@ -1,0 +1,315 @@
+//! Reading demo files back into the model, checking them, and recovering recordings cut
+//! short.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use crate::error::DemoError;
+use crate::format::{self, METADATA_NAME};
+use crate::model::{ArmSample, ArmTrajectory, Demo, DemoInfo, FORMAT_VERSION, Scene};
+use crate::write::{ArmSpec, DemoWriter};
+
+/// What one channel is.
+#[derive(Debug, Clone)]
+struct ChannelInfo {
+    topic: String,
+    schema: String,
+    encoding: String,
+    metadata: BTreeMap<String, String>,
+}
+
+/// The records of a file, as far as they could be read.
+#[derive(Debug, Default)]
+struct Scan {
+    info: Option<Result<DemoInfo, (String, String)>>,
+    channels: BTreeMap<u16, ChannelInfo>,
+    messages: Vec<(u16, u64, Vec<u8>)>,
+    /// Why reading stopped before the end, if it did.
+    stopped: Option<String>,
+    /// Whether the file ends with a summary, footer and magic.
+    complete: bool,
+}
+
+/// Schema names each fixed topic must have.
+const SCENE_SCHEMAS: [(&str, &str); 5] = [
+    (format::CAMERA, "foxglove.CameraCalibration"),
+    (format::CAMERA_POSE, "foxglove.FrameTransform"),
+    (format::IMAGE, "foxglove.RawImage"),
+    (format::DEPTH, "foxglove.RawImage"),
+    (format::CLOUD, "foxglove.PointCloud"),
+];
+
+/// The largest record (or decompressed chunk) a reader accepts, bytes: far above any
+/// demo's, and a damaged length field cannot make the reader allocate more.
+const RECORD_LIMIT: usize = 1 << 29;
+
+/// Reads the records of `bytes` in order; `lenient` accepts a file without an end (a
+/// recording cut short). Chunks are checked against their CRC before any of their records
+/// is used, so a damaged chunk contributes nothing.
+fn scan(bytes: &[u8], lenient: bool) -> Scan {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let mut out = Scan::default();
+    let mut schemas: BTreeMap<u16, (String, String)> = BTreeMap::new();
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_end_magic(lenient)
+            .with_prevalidate_chunk_crcs(true)
+            .with_validate_data_section_crc(!lenient)
+            .with_validate_summary_section_crc(!lenient)
+            .with_record_length_limit(RECORD_LIMIT),
+    );
+    let mut cursor = 0;
+    while let Some(event) = reader.next_event() {
+        let record = match event {
+            Ok(LinearReadEvent::ReadRequest(want)) => {
+                let take = want.min(bytes.len() - cursor);
+                reader.insert(take).copy_from_slice(&bytes[cursor..cursor + take]);
+                reader.notify_read(take);
+                cursor += take;
+                continue;
+            }
+            Ok(LinearReadEvent::Record { data, opcode }) => mcap::parse_record(opcode, data),
+            Err(e) => Err(e),
+        };
+        match record {
+            Err(e) => {
+                out.stopped = Some(describe(&e));
+                break;
+            }
+            Ok(mcap::records::Record::Metadata(m)) if m.name == METADATA_NAME => {
+                out.info = Some(format::info_from_metadata(&m.metadata))
+            }
+            Ok(mcap::records::Record::Schema { header, .. }) => {
+                schemas.insert(header.id, (header.name, header.encoding));
+            }
+            Ok(mcap::records::Record::Channel(c)) => {
+                let (schema, _) = schemas.get(&c.schema_id).cloned().unwrap_or_default();
+                out.channels.insert(
+                    c.id,
+                    ChannelInfo { topic: c.topic, schema, encoding: c.message_encoding, metadata: c.metadata },
+                );
+            }
+            Ok(mcap::records::Record::Message { header, data }) => {
+                out.messages.push((header.channel_id, header.log_time, data.into_owned()))
+            }
+            Ok(mcap::records::Record::Footer(_)) => out.complete = true,
+            Ok(_) => {}
+        }
+    }
+    out
+}
+
+/// A reader error in words a user can act on.
+fn describe(e: &mcap::McapError) -> String {
+    match e {
+        mcap::McapError::BadChunkCrc { saved, calculated } => {
+            format!("chunk CRC mismatch (stored {saved:08x}, computed {calculated:08x}): the data is damaged")
+        }
+        mcap::McapError::UnexpectedEof | mcap::McapError::UnexpectedEoc => {
+            "truncated: a record (chunk) is cut off".into()
+        }
+        mcap::McapError::BadMagic => "not an MCAP file (bad magic bytes): truncated or not a demo".into(),
+        other => format!("bad MCAP structure: {other}"),
+    }
+}
+
+/// Reads a finished demo file, checking its structure, chunk CRCs, schemas and values.
+///
+/// # Errors
+/// [`DemoError::Io`] when it cannot be read, [`DemoError::Version`] for another format
+/// version, [`DemoError::Corrupt`] naming what is wrong otherwise.
+pub fn read_demo(path: &Path) -> Result<Demo, DemoError> {
+    let bytes = std::fs::read(path).map_err(DemoError::io(path, "reading the demo"))?;
+    read_demo_bytes(&bytes, path)
+}
+
+/// [`read_demo`] on bytes already in memory; `path` names them in errors.
+///
+/// # Errors
+/// As [`read_demo`].
+pub fn read_demo_bytes(bytes: &[u8], path: &Path) -> Result<Demo, DemoError> {
+    let scan = scan(bytes, false);
+    if let Some(why) = &scan.stopped {
+        return Err(DemoError::corrupt(path, why.clone()));
+    }
+    if !scan.complete {
+        return Err(DemoError::corrupt(
+            path,
+            "no footer: the file is not finished (a recording cut short? try `lfd demos recover`)",
+        ));
+    }
+    let summary =
+        mcap::Summary::read(bytes).map_err(|e| DemoError::corrupt(path, format!("summary: {}", describe(&e))))?;
+    let demo = assemble(&scan, path, false)?;
+    if let Some(stats) = summary.and_then(|s| s.stats) {
+        if stats.message_count != scan.messages.len() as u64 {
+            return Err(DemoError::corrupt(
+                path,
+                format!("summary counts {} messages, the data holds {}", stats.message_count, scan.messages.len()),
+            ));
+        }
+    }
+    Ok(demo)
+}
+
+/// The demo's model from scanned records. `partial` accepts arms whose last sample lost
+/// one of its two messages (cut between them), dropping that sample.
+fn assemble(scan: &Scan, path: &Path, partial: bool) -> Result<Demo, DemoError> {
+    let info = match &scan.info {
+        None => return Err(DemoError::corrupt(path, format!("no `{METADATA_NAME}` metadata record: not an lfd demo"))),
+        Some(Err((field, found))) if field == "format_version" => {
+            return Err(DemoError::Version {
+                path: path.to_path_buf(),
+                found: found.clone(),
+                supported: FORMAT_VERSION,
+            });
+        }
+        Some(Err((field, message))) => return Err(DemoError::corrupt(path, format!("metadata `{field}`: {message}"))),
+        Some(Ok(info)) => info.clone(),
+    };
+    let by_topic = |topic: &str| scan.channels.iter().find(|(_, c)| c.topic == topic).map(|(id, c)| (*id, c));
+    let single = |topic: &str, schema: &str| -> Result<&[u8], DemoError> {
+        let (id, channel) = by_topic(topic).ok_or_else(|| DemoError::corrupt(path, format!("no channel `{topic}`")))?;
+        if channel.schema != schema || channel.encoding != "protobuf" {
+            return Err(DemoError::corrupt(
+                path,
+                format!(
+                    "channel `{topic}`: schema {schema} (protobuf) expected, found {} ({})",
+                    channel.schema, channel.encoding
+                ),
+            ));
+        }
+        let mut found = scan.messages.iter().filter(|m| m.0 == id);
+        match (found.next(), found.next()) {
+            (Some(m), None) => Ok(&m.2),
+            (None, _) => Err(DemoError::corrupt(path, format!("channel `{topic}` has no message"))),
+            (Some(_), Some(_)) => Err(DemoError::corrupt(path, format!("channel `{topic}` has more than one message"))),
+        }
+    };
+    let bad = |what: String| DemoError::corrupt(path, what);
+    let [camera, pose, image, depth, cloud] = SCENE_SCHEMAS.map(|(topic, schema)| single(topic, schema));
+    let camera = format::decode_camera(camera?, pose?).map_err(bad)?;
+    let rgb = format::decode_image(image?, format::IMAGE, "rgb8", &camera).map_err(bad)?;
+    let depth_bytes = format::decode_image(depth?, format::DEPTH, "32FC1", &camera).map_err(bad)?;
+    let depth_m = depth_bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+    let cloud = format::decode_cloud(cloud?).map_err(bad)?;
+    let scene = Scene { camera, rgb, depth_m, cloud };
+
+    let mut arms = Vec::new();
+    for (id, channel) in &scan.channels {
+        let Some(arm) = channel.topic.strip_prefix('/').and_then(|t| t.strip_suffix("/tool")) else { continue };
+        let state_topic = format::state_topic(arm);
+        let (state_id, state) = by_topic(&state_topic)
+            .ok_or_else(|| DemoError::corrupt(path, format!("channel `{}` without `{state_topic}`", channel.topic)))?;
+        if channel.schema != "foxglove.PoseInFrame" || state.schema != "lfd.ArmState" || state.encoding != "json" {
+            return Err(DemoError::corrupt(
+                path,
+                format!("channels of arm `{arm}`: foxglove.PoseInFrame and lfd.ArmState (json) expected"),
+            ));
+        }
+        let joint_names: Vec<String> = state
+            .metadata
+            .get("joint_names")
+            .map(|n| n.split(',').filter(|s| !s.is_empty()).map(str::to_owned).collect())
+            .ok_or_else(|| {
+                DemoError::corrupt(path, format!("channel `{state_topic}`: metadata `joint_names` missing"))
+            })?;
+        let poses: Vec<(u64, &[u8])> =
+            scan.messages.iter().filter(|m| m.0 == *id).map(|m| (m.1, m.2.as_slice())).collect();
+        let states: Vec<(u64, &[u8])> =
+            scan.messages.iter().filter(|m| m.0 == state_id).map(|m| (m.1, m.2.as_slice())).collect();
+        let paired = if partial { poses.len().min(states.len()) } else { poses.len() };
+        if states.len() != poses.len() && !(partial && poses.len().abs_diff(states.len()) <= 1) {
+            return Err(DemoError::corrupt(
+                path,
+                format!("arm `{arm}`: {} poses but {} states", poses.len(), states.len()),
+            ));
+        }
+        let mut samples = Vec::with_capacity(paired);
+        for (k, ((t, pose), (ts, state))) in poses.iter().zip(&states).take(paired).enumerate() {
+            if t != ts || *t < info.created_unix_ns {
+                return Err(DemoError::corrupt(
+                    path,
+                    format!("arm `{arm}` sample {k}: pose and state times differ or precede the start"),
+                ));
+            }
+            let world_from_tool = format::decode_tool(pose, &channel.topic).map_err(bad)?;
+            let state = format::decode_state(state, &state_topic).map_err(bad)?;
+            samples.push(ArmSample {
+                time_ns: t - info.created_unix_ns,
+                world_from_tool,
+                gripper_m: state.gripper_m,
+                joints: state.joints,
+            });
+        }
+        arms.push(ArmTrajectory { arm: arm.to_owned(), joint_names, samples });
+    }
+    let demo = Demo { info, scene, arms };
+    demo.validate().map_err(|e| DemoError::corrupt(path, format!("values: {e}")))?;
+    Ok(demo)
+}
+
+/// What [`recover`] made of a partial file.
+#[derive(Debug)]
+pub struct Recovered {
+    /// The finished demo.
+    pub path: PathBuf,
+    /// Samples kept, over all arms.
+    pub samples: usize,
+    /// Why the recording's end was lost, if known.
+    pub stopped: Option<String>,
+}
+
+/// Turns a partial recording (`<id>.mcap.partial`) into the demo `<id>.mcap` from every
+/// complete chunk, then removes the partial file. A finished demo is never touched, and
+/// a recording whose writer is still alive (its lock held) is left alone.
+///
+/// # Errors
+/// [`DemoError::Busy`] for a live recording, [`DemoError::Exists`] when the finished demo
+/// is there already, [`DemoError::Corrupt`] when not even the scene survived.
+pub fn recover(partial: &Path) -> Result<Recovered, DemoError> {
+    let file = std::fs::File::options()
+        .read(true)
+        .write(true)
+        .open(partial)
+        .map_err(DemoError::io(partial, "opening the recording"))?;
+    file.try_lock().map_err(|_| DemoError::Busy { path: partial.to_path_buf() })?;
+    let name = partial.to_string_lossy();
+    let path = PathBuf::from(name.strip_suffix(crate::write::PARTIAL_SUFFIX).unwrap_or(&name).to_owned());
+    if path.exists() {
+        return Err(DemoError::Exists { path });
+    }
+    let bytes = std::fs::read(partial).map_err(DemoError::io(partial, "reading the recording"))?;
+    let scan = scan(&bytes, true);
+    let demo = assemble(&scan, partial, true).map_err(|e| match e {
+        DemoError::Corrupt { path, what } => DemoError::Corrupt {
+            path,
+            what: format!(
+                "cannot recover: {what}{}",
+                scan.stopped.as_ref().map(|s| format!(" (reading stopped: {s})")).unwrap_or_default()
+            ),
+        },
+        other => other,
+    })?;
+    let samples = demo.arms.iter().map(|a| a.samples.len()).sum();
+    let mut info = demo.info.clone();
+    let note = format!("recovered from an unfinished recording ({samples} samples)");
+    info.notes = if info.notes.is_empty() { note } else { format!("{}; {note}", info.notes) };
+    let specs: Vec<ArmSpec> =
+        demo.arms.iter().map(|a| ArmSpec { arm: a.arm.clone(), joint_names: a.joint_names.clone() }).collect();
+    // The rewrite goes through the ordinary writer, recording to a scratch name that
+    // `recover` never picks up; a stale one from an interrupted recovery is replaced.
+    let scratch = PathBuf::from(format!("{}.recovering", path.display()));
+    let _ = std::fs::remove_file(&scratch);
+    let mut writer = DemoWriter::create_with(&path, scratch, info, demo.scene.clone(), &specs)?;
+    for arm in &demo.arms {
+        for s in &arm.samples {
+            writer.push(&arm.arm, s.clone())?;
+        }
+    }
+    let rewritten = writer.finish()?;
+    drop(file);
+    std::fs::remove_file(partial).map_err(DemoError::io(partial, "removing the recovered recording"))?;
+    crate::write::sync_dir(&path)?;
+    Ok(Recovered { path: rewritten, samples, stopped: scan.stopped })
+}

@@ -1,0 +1,218 @@
+//! Demos written and read back, values refused at write and at read, damaged files
+//! reported, recordings recovered, and the library's index.
+
+mod common;
+
+use lfd_demos::{DemoError, DemoWriter, Library, read_demo, recover};
+use proptest::prelude::*;
+use rand::{Rng, SeedableRng};
+
+fn assert_same(a: &lfd_demos::Demo, b: &lfd_demos::Demo) {
+    // NaN depths are equal as bits, not as floats.
+    let bits = |d: &[f32]| d.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&a.scene.depth_m), bits(&b.scene.depth_m));
+    let (mut a, mut b) = (a.clone(), b.clone());
+    a.scene.depth_m.clear();
+    b.scene.depth_m.clear();
+    assert_eq!(a, b);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(12))]
+    #[test]
+    fn a_demo_reads_back_equal_field_by_field(seed in 0u64..1000, points in 0usize..500, classes in 0usize..5, samples in 0usize..40) {
+        let dir = tempfile::tempdir().unwrap();
+        let demo = common::demo(seed, 16, 12, points, classes, samples);
+        let path = common::write(&dir.path().join("d.mcap"), &demo).unwrap();
+        assert_same(&read_demo(&path).unwrap(), &demo);
+        prop_assert!(!dir.path().join("d.mcap.partial").exists());
+    }
+}
+
+#[test]
+fn segments_split_at_gripper_events() {
+    let demo = common::demo(1, 8, 6, 10, 0, 35);
+    let segments = demo.segments();
+    // Both arms open for samples 0-9, closed 10-19, open 20-29, closed 30-34: events at
+    // samples 10, 20 and 30 (both arms at once), so four segments.
+    assert_eq!(segments.len(), 4, "{segments:?}");
+    assert_eq!(segments[1].starts_with, "left close, right close");
+    assert_eq!(segments[2].starts_with, "left open, right open");
+    assert_eq!(segments[0].start_ns, 1);
+    assert_eq!(segments[3].end_ns, demo.duration_ns());
+}
+
+#[test]
+fn bad_values_are_refused_at_write_with_the_field_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = common::demo(2, 8, 6, 10, 2, 5);
+    let mut short_image = demo.clone();
+    short_image.scene.rgb.pop();
+    let mut bad_id = demo.clone();
+    bad_id.info.id = "../escape".into();
+    let mut bad_cloud = demo.clone();
+    bad_cloud.scene.cloud.rgb.pop();
+    for (what, d, field) in
+        [("image", short_image, "scene.rgb"), ("id", bad_id, "id"), ("cloud", bad_cloud, "scene.cloud.rgb")]
+    {
+        let err = DemoWriter::create(
+            &dir.path().join(format!("{what}.mcap")),
+            d.info.clone(),
+            d.scene.clone(),
+            &common::specs(&d),
+        )
+        .err()
+        .unwrap();
+        assert!(err.to_string().contains(field), "{what}: {err}");
+    }
+    let mut w =
+        DemoWriter::create(&dir.path().join("ok.mcap"), demo.info.clone(), demo.scene.clone(), &common::specs(&demo))
+            .unwrap();
+    let good = demo.arms[0].samples[1].clone();
+    w.push("left", good.clone()).unwrap();
+    let mut nan = good.clone();
+    nan.time_ns += 10;
+    nan.world_from_tool.translation[1] = f64::NAN;
+    let mut early = good.clone();
+    early.time_ns -= 1;
+    let mut joints = good.clone();
+    joints.time_ns += 10;
+    joints.joints.pop();
+    let mut skew = good.clone();
+    skew.time_ns += 10;
+    skew.world_from_tool.rotation_xyzw = [0.0, 0.0, 0.0, 2.0];
+    for (sample, field) in [(nan, "world_from_tool"), (early, "time_ns"), (joints, "joints"), (skew, "unit quaternion")]
+    {
+        let err = w.push("left", sample).unwrap_err();
+        assert!(matches!(err, DemoError::Field { .. }) && err.to_string().contains(field), "{err}");
+    }
+    assert!(w.push("middle", good).unwrap_err().to_string().contains("middle"));
+    w.finish().unwrap();
+}
+
+#[test]
+fn demos_are_never_overwritten() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = common::demo(3, 8, 6, 10, 0, 5);
+    let path = common::write(&dir.path().join("d.mcap"), &demo).unwrap();
+    let before = std::fs::read(&path).unwrap();
+    let err = common::write(&path, &common::demo(4, 8, 6, 10, 0, 5)).unwrap_err();
+    assert!(matches!(err, DemoError::Exists { .. }), "{err}");
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+}
+
+/// A file whose `lfd.demo` metadata says format version `version`.
+fn with_version(path: &std::path::Path, version: &str) {
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(path).unwrap())).unwrap();
+    let metadata = std::collections::BTreeMap::from([("format_version".to_owned(), version.to_owned())]);
+    w.write_metadata(&mcap::records::Metadata { name: "lfd.demo".into(), metadata }).unwrap();
+    w.finish().unwrap();
+}
+
+#[test]
+fn damaged_files_are_rejected_naming_the_file_and_the_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = common::demo(5, 64, 48, 2000, 2, 200);
+    let path = common::write(&dir.path().join("d.mcap"), &demo).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    assert!(bytes.len() > 16 * 4096, "a file of several 4 KiB blocks ({} bytes)", bytes.len());
+    let damaged = dir.path().join("damaged.mcap");
+    for cut in (0..bytes.len()).step_by(4096) {
+        std::fs::write(&damaged, &bytes[..cut]).unwrap();
+        let err = read_demo(&damaged).unwrap_err();
+        assert!(err.to_string().contains("damaged.mcap"), "cut at {cut}: {err}");
+        assert!(matches!(err, DemoError::Corrupt { .. }), "cut at {cut}: {err}");
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let mut rejected = 0;
+    for _ in 0..200 {
+        let mut flipped = bytes.clone();
+        for _ in 0..rng.random_range(1..4) {
+            let i = rng.random_range(0..flipped.len());
+            flipped[i] ^= 1 << rng.random_range(0..8);
+        }
+        std::fs::write(&damaged, &flipped).unwrap();
+        // A flip in padding-free data is either caught or, in a byte nothing reads (the
+        // summary's offsets table, say), harmless; it is never a panic or a wrong demo.
+        match read_demo(&damaged) {
+            Err(e) => {
+                assert!(e.to_string().contains("damaged.mcap"), "{e}");
+                rejected += 1;
+            }
+            Ok(read) => assert_same(&read, &demo),
+        }
+    }
+    assert!(rejected > 150, "only {rejected} of 200 damaged files were rejected");
+    let err = read_demo(&dir.path().join("absent.mcap")).unwrap_err();
+    assert!(matches!(err, DemoError::Io { .. }) && err.to_string().contains("absent.mcap"));
+    with_version(&damaged, "7");
+    let err = read_demo(&damaged).unwrap_err();
+    assert!(matches!(err, DemoError::Version { ref found, .. } if found == "7"), "{err}");
+}
+
+#[test]
+fn an_abandoned_recording_recovers_to_the_samples_it_flushed() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = common::demo(6, 16, 12, 100, 0, 60);
+    let path = dir.path().join("d.mcap");
+    let mut w = DemoWriter::create(&path, demo.info.clone(), demo.scene.clone(), &common::specs(&demo)).unwrap();
+    for s in &demo.arms[0].samples[..40] {
+        w.push("left", s.clone()).unwrap();
+    }
+    w.flush().unwrap();
+    // While the writer lives, its recording is not recovered from under it.
+    assert!(matches!(recover(&w.partial_path().to_path_buf()), Err(DemoError::Busy { .. })));
+    drop(w);
+    assert!(!path.exists());
+    let recovered = recover(&dir.path().join("d.mcap.partial")).unwrap();
+    assert_eq!(recovered.samples, 40);
+    let read = read_demo(&path).unwrap();
+    assert_eq!(read.arms[0].samples, demo.arms[0].samples[..40]);
+    assert!(read.arms[1].samples.is_empty());
+    assert!(read.info.notes.contains("recovered"));
+    assert!(!dir.path().join("d.mcap.partial").exists());
+    // A partial file that lost even its scene is reported, not turned into a demo.
+    std::fs::write(dir.path().join("e.mcap.partial"), &std::fs::read(&path).unwrap()[..300]).unwrap();
+    let err = recover(&dir.path().join("e.mcap.partial")).unwrap_err();
+    assert!(err.to_string().contains("cannot recover"), "{err}");
+    assert!(!dir.path().join("e.mcap").exists());
+}
+
+#[test]
+fn the_library_lists_removes_to_trash_and_rebuilds_a_stale_index() {
+    let dir = tempfile::tempdir().unwrap();
+    let library = Library::new(dir.path());
+    for seed in 0..5 {
+        let mut demo = common::demo(seed, 8, 6, 20, 0, 10);
+        demo.info.step = (1 + seed % 2).to_string();
+        let mut w = library.record(demo.info.clone(), demo.scene.clone(), &common::specs(&demo)).unwrap();
+        for s in &demo.arms[0].samples {
+            w.push("left", s.clone()).unwrap();
+        }
+        w.finish().unwrap();
+    }
+    assert!(dir.path().join("rope-overhand/2/demo-1.mcap").is_file());
+    let (entries, unreadable) = library.entries().unwrap();
+    assert_eq!(entries.len(), 5);
+    assert!(unreadable.is_empty());
+    assert!(dir.path().join("index.json").is_file());
+    let again = library.find("demo-3").unwrap();
+    assert_eq!(again.info.step, "2");
+    assert!(again.duration_ns > 0 && again.messages > 5);
+    // The same id cannot be recorded twice, even under another step.
+    let mut clash = common::demo(3, 8, 6, 20, 0, 1);
+    clash.info.step = "1".into();
+    assert!(matches!(library.record(clash.info.clone(), clash.scene.clone(), &[]), Err(DemoError::Exists { .. })));
+    // Remove goes to the trash; the index follows; a damaged index is rebuilt.
+    let trashed = library.remove("demo-0").unwrap();
+    assert!(trashed.starts_with(dir.path().join(".trash")) && trashed.is_file());
+    std::fs::write(dir.path().join("index.json"), "{ not json").unwrap();
+    let (entries, _) = library.entries().unwrap();
+    assert_eq!(entries.len(), 4);
+    assert!(matches!(library.find("demo-0"), Err(DemoError::NotFound { .. })));
+    // A file that is not a demo is reported, not listed.
+    std::fs::write(dir.path().join("rope-overhand/1/junk.mcap"), b"junk").unwrap();
+    let (entries, unreadable) = library.entries().unwrap();
+    assert_eq!((entries.len(), unreadable.len()), (4, 1));
+    assert!(unreadable[0].error.to_string().contains("junk.mcap"));
+}
