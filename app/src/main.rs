@@ -44,6 +44,8 @@ enum Command {
     /// Rank SOURCE clouds by how well they register to TARGET.
     #[command(allow_negative_numbers = true)]
     Rank(cmd::rank::Args),
+    /// The demo library: list, show, check, remove, export and recover demonstrations.
+    Demos(cmd::demos::Args),
     /// Generate and check simulated rope and towel scenes with ground truth.
     Scene(cmd::scene::Args),
     /// Measure performance.
@@ -67,6 +69,7 @@ fn main() -> ExitCode {
         Command::Register(args) => cmd::register::run(&args),
         Command::Warp(args) => cmd::warp::run(&args),
         Command::Rank(args) => cmd::rank::run(&args),
+        Command::Demos(args) => cmd::demos::run(&args),
         Command::Scene(args) => cmd::scene::run(&args),
         Command::Bench(args) => cmd::bench::run(&args),
         Command::Demo(args) => cmd::demo::run(&args),

@@ -7,16 +7,6 @@ use lfd_demos::{DemoError, DemoWriter, Library, read_demo, recover};
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 
-fn assert_same(a: &lfd_demos::Demo, b: &lfd_demos::Demo) {
-    // NaN depths are equal as bits, not as floats.
-    let bits = |d: &[f32]| d.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-    assert_eq!(bits(&a.scene.depth_m), bits(&b.scene.depth_m));
-    let (mut a, mut b) = (a.clone(), b.clone());
-    a.scene.depth_m.clear();
-    b.scene.depth_m.clear();
-    assert_eq!(a, b);
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(12))]
     #[test]
@@ -24,7 +14,7 @@ proptest! {
         let dir = tempfile::tempdir().unwrap();
         let demo = common::demo(seed, 16, 12, points, classes, samples);
         let path = common::write(&dir.path().join("d.mcap"), &demo).unwrap();
-        assert_same(&read_demo(&path).unwrap(), &demo);
+        common::assert_same(&read_demo(&path).unwrap(), &demo);
         prop_assert!(!dir.path().join("d.mcap.partial").exists());
     }
 }
@@ -139,7 +129,7 @@ fn damaged_files_are_rejected_naming_the_file_and_the_problem() {
                 assert!(e.to_string().contains("damaged.mcap"), "{e}");
                 rejected += 1;
             }
-            Ok(read) => assert_same(&read, &demo),
+            Ok(read) => common::assert_same(&read, &demo),
         }
     }
     assert!(rejected > 150, "only {rejected} of 200 damaged files were rejected");

@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod bench_robot;
 pub mod demo;
+pub mod demos;
 pub mod fit;
 pub mod rank;
 pub mod register;

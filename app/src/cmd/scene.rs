@@ -207,7 +207,12 @@ fn png(width: u32, height: u32, color: png::ColorType, depth: png::BitDepth, dat
 }
 
 fn rgb_png(frame: &CameraFrame) -> Result<Vec<u8>> {
-    png(frame.intrinsics.width, frame.intrinsics.height, png::ColorType::Rgb, png::BitDepth::Eight, &frame.rgb)
+    rgb_png_bytes(frame.intrinsics.width, frame.intrinsics.height, &frame.rgb)
+}
+
+/// An 8-bit RGB PNG of a row-major image.
+pub fn rgb_png_bytes(width: u32, height: u32, rgb: &[u8]) -> Result<Vec<u8>> {
+    png(width, height, png::ColorType::Rgb, png::BitDepth::Eight, rgb)
 }
 
 /// Depth as 16-bit PNG in millimetres (0 where nothing was hit), big-endian as PNG wants.

@@ -1,5 +1,8 @@
 //! Seeded demonstrations for the tests.
 
+// Each test binary uses its own part of these helpers.
+#![allow(dead_code)]
+
 use lfd_demos::{ArmSample, ArmSpec, ArmTrajectory, Camera, Cloud, Demo, DemoInfo, Pose, Scene, Source};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -87,4 +90,14 @@ pub fn write(path: &std::path::Path, demo: &Demo) -> Result<std::path::PathBuf, 
         }
     }
     writer.finish()
+}
+
+/// Equality of demos, with NaN depths (nothing seen) equal to each other.
+pub fn assert_same(a: &Demo, b: &Demo) {
+    let bits = |d: &[f32]| d.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&a.scene.depth_m), bits(&b.scene.depth_m));
+    let (mut a, mut b) = (a.clone(), b.clone());
+    a.scene.depth_m.clear();
+    b.scene.depth_m.clear();
+    assert_eq!(a, b);
 }
