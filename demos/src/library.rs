@@ -261,6 +261,12 @@ fn stat(path: &Path) -> std::io::Result<(u64, u128)> {
 /// decoding), so that indexing is fast.
 fn read_entry(path: &Path) -> Result<(DemoInfo, u64, u64), DemoError> {
     let bytes = std::fs::read(path).map_err(DemoError::io(path, "reading the demo"))?;
+    if !summary_intact(&bytes) {
+        return Err(DemoError::corrupt(
+            path,
+            "the summary section is missing or fails its CRC: the file is damaged or unfinished",
+        ));
+    }
     let summary = mcap::Summary::read(&bytes)
         .map_err(|e| DemoError::corrupt(path, format!("summary: {e}")))?
         .ok_or_else(|| DemoError::corrupt(path, "no summary: the file is not finished"))?;
@@ -284,4 +290,22 @@ fn read_entry(path: &Path) -> Result<(DemoInfo, u64, u64), DemoError> {
     let stats = summary.stats.unwrap_or_default();
     let duration_ns = stats.message_end_time.saturating_sub(info.created_unix_ns);
     Ok((info, duration_ns, stats.message_count))
+}
+
+/// Whether the file ends with a footer whose summary CRC matches the summary bytes; the
+/// summary is parsed only then, since its parser trusts the length fields it reads.
+fn summary_intact(bytes: &[u8]) -> bool {
+    // ... summary | footer: opcode, length (20), summary_start, summary_offset_start, crc | magic
+    const MAGIC: usize = 8;
+    const FOOTER: usize = 1 + 8 + 20;
+    let Some(footer_at) = bytes.len().checked_sub(MAGIC + FOOTER) else { return false };
+    let footer = &bytes[footer_at..bytes.len() - MAGIC];
+    let u64_at = |o: usize| u64::from_le_bytes(footer[o..o + 8].try_into().unwrap_or_default());
+    let crc_at = FOOTER - 4;
+    let stored = u32::from_le_bytes(footer[crc_at..crc_at + 4].try_into().unwrap_or_default());
+    let Ok(start) = usize::try_from(u64_at(9)) else { return false };
+    footer[0] == mcap::records::op::FOOTER
+        && start > 0
+        && start <= footer_at
+        && stored == crc32fast::hash(&bytes[start..footer_at + crc_at])
 }

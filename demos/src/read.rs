@@ -68,6 +68,12 @@ fn scan(bytes: &[u8], lenient: bool) -> Scan {
                 cursor += take;
                 continue;
             }
+            // Only the records a demo needs are parsed, and only once their length fields
+            // fit the record: the parser reserves what a length field claims before reading.
+            Ok(LinearReadEvent::Record { opcode, .. }) if !needed(opcode) => continue,
+            Ok(LinearReadEvent::Record { data, opcode }) if !lengths_fit(opcode, data) => {
+                Err(mcap::McapError::RecordTooLarge { opcode, len: data.len() as u64 })
+            }
             Ok(LinearReadEvent::Record { data, opcode }) => mcap::parse_record(opcode, data),
             Err(e) => Err(e),
         };
@@ -97,6 +103,55 @@ fn scan(bytes: &[u8], lenient: bool) -> Scan {
         }
     }
     out
+}
+
+fn needed(opcode: u8) -> bool {
+    use mcap::records::op;
+    matches!(opcode, op::SCHEMA | op::CHANNEL | op::MESSAGE | op::METADATA | op::FOOTER)
+}
+
+/// Whether every length-prefixed field of a schema, channel or metadata record (and the
+/// fixed part of a message or footer) lies within the record's `body`.
+fn lengths_fit(opcode: u8, body: &[u8]) -> bool {
+    use mcap::records::op;
+    let mut at = 0usize;
+    let u32_at = |at: usize| body.get(at..at + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize);
+    // A u32 length and that many bytes.
+    let mut field = |at: &mut usize| match u32_at(*at) {
+        Some(n) if n <= body.len() - *at - 4 => {
+            *at += 4 + n;
+            true
+        }
+        _ => false,
+    };
+    let map = |at: &mut usize, field: &mut dyn FnMut(&mut usize) -> bool| {
+        let Some(n) = u32_at(*at) else { return false };
+        let end = *at + 4 + n;
+        if end > body.len() {
+            return false;
+        }
+        *at += 4;
+        while *at < end {
+            if !(field(at) && field(at)) {
+                return false;
+            }
+        }
+        *at == end
+    };
+    match opcode {
+        op::SCHEMA => {
+            at = 2;
+            body.len() >= 2 && field(&mut at) && field(&mut at) && field(&mut at)
+        }
+        op::CHANNEL => {
+            at = 4;
+            body.len() >= 4 && field(&mut at) && field(&mut at) && map(&mut at, &mut field)
+        }
+        op::METADATA => field(&mut at) && map(&mut at, &mut field),
+        op::MESSAGE => body.len() >= 22,
+        op::FOOTER => body.len() >= 20,
+        _ => true,
+    }
 }
 
 /// A reader error in words a user can act on.
@@ -249,6 +304,25 @@ fn assemble(scan: &Scan, path: &Path, partial: bool) -> Result<Demo, DemoError> 
     Ok(demo)
 }
 
+/// The demo a recording cut short holds, from every complete chunk (what [`recover`]
+/// writes out); `path` names the bytes in errors.
+///
+/// # Errors
+/// [`DemoError::Version`], or [`DemoError::Corrupt`] when not even the scene survived.
+pub fn read_partial_bytes(bytes: &[u8], path: &Path) -> Result<Demo, DemoError> {
+    let scan = scan(bytes, true);
+    assemble(&scan, path, true).map_err(|e| match e {
+        DemoError::Corrupt { path, what } => DemoError::Corrupt {
+            path,
+            what: format!(
+                "cannot recover: {what}{}",
+                scan.stopped.as_ref().map(|s| format!(" (reading stopped: {s})")).unwrap_or_default()
+            ),
+        },
+        other => other,
+    })
+}
+
 /// What [`recover`] made of a partial file.
 #[derive(Debug)]
 pub struct Recovered {
@@ -256,12 +330,10 @@ pub struct Recovered {
     pub path: PathBuf,
     /// Samples kept, over all arms.
     pub samples: usize,
-    /// Why the recording's end was lost, if known.
-    pub stopped: Option<String>,
 }
 
-/// Turns a partial recording (`<id>.mcap.partial`) into the demo `<id>.mcap` from every
-/// complete chunk, then removes the partial file. A finished demo is never touched, and
+/// Turns a partial recording (`<id>.mcap.partial`) into the demo `<id>.mcap` (the id its
+/// metadata gives) from every complete chunk, then removes the partial file. A finished demo is never touched, and
 /// a recording whose writer is still alive (its lock held) is left alone.
 ///
 /// # Errors
@@ -274,23 +346,13 @@ pub fn recover(partial: &Path) -> Result<Recovered, DemoError> {
         .open(partial)
         .map_err(DemoError::io(partial, "opening the recording"))?;
     file.try_lock().map_err(|_| DemoError::Busy { path: partial.to_path_buf() })?;
-    let name = partial.to_string_lossy();
-    let path = PathBuf::from(name.strip_suffix(crate::write::PARTIAL_SUFFIX).unwrap_or(&name).to_owned());
+    let bytes = std::fs::read(partial).map_err(DemoError::io(partial, "reading the recording"))?;
+    let demo = read_partial_bytes(&bytes, partial)?;
+    // The demo is named by its own id, beside the recording.
+    let path = partial.with_file_name(format!("{}.mcap", demo.info.id));
     if path.exists() {
         return Err(DemoError::Exists { path });
     }
-    let bytes = std::fs::read(partial).map_err(DemoError::io(partial, "reading the recording"))?;
-    let scan = scan(&bytes, true);
-    let demo = assemble(&scan, partial, true).map_err(|e| match e {
-        DemoError::Corrupt { path, what } => DemoError::Corrupt {
-            path,
-            what: format!(
-                "cannot recover: {what}{}",
-                scan.stopped.as_ref().map(|s| format!(" (reading stopped: {s})")).unwrap_or_default()
-            ),
-        },
-        other => other,
-    })?;
     let samples = demo.arms.iter().map(|a| a.samples.len()).sum();
     let mut info = demo.info.clone();
     let note = format!("recovered from an unfinished recording ({samples} samples)");
@@ -311,5 +373,5 @@ pub fn recover(partial: &Path) -> Result<Recovered, DemoError> {
     drop(file);
     std::fs::remove_file(partial).map_err(DemoError::io(partial, "removing the recovered recording"))?;
     crate::write::sync_dir(&path)?;
-    Ok(Recovered { path: rewritten, samples, stopped: scan.stopped })
+    Ok(Recovered { path: rewritten, samples })
 }

@@ -12,7 +12,10 @@ fn venv_bin(name: &str) -> PathBuf {
 }
 
 fn run(program: &Path, args: &[&str]) -> (bool, String) {
-    let out = Command::new(program).args(args).output().unwrap_or_else(|e| panic!("running {}: {e} (run `make setup`)", program.display()));
+    let out = Command::new(program)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("running {}: {e} (run `make setup`)", program.display()));
     (out.status.success(), format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr)))
 }
 
@@ -52,7 +55,8 @@ fn rerun_checks_the_file_and_converts_it_to_a_valid_recording() {
     // Rerun understood the standard messages: the cloud, the images, the camera.
     let (ok, out) = run(&rerun, &["rrd", "stats", rrd.to_str().unwrap()]);
     assert!(ok, "rerun rrd stats: {out}");
-    for archetype in ["Points3D:positions", "Image:buffer", "Pinhole:image_from_camera", "InstancePoses3D:translations"] {
+    for archetype in ["Points3D:positions", "Image:buffer", "Pinhole:image_from_camera", "InstancePoses3D:translations"]
+    {
         assert!(out.contains(archetype), "the recording has no {archetype}: {out}");
     }
 }

@@ -96,10 +96,13 @@ fn killed_recorders_lose_nothing_that_was_finished() {
             read_demo(&library.absolute(e)).unwrap();
         }
         finished = entries.len() - recovered;
-        let index: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("index.json")).unwrap()).unwrap();
+        let index: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.path().join("index.json")).unwrap()).unwrap();
         assert_eq!(index["entries"].as_array().unwrap().len(), entries.len());
     }
-    eprintln!("30 kills: {finished} demos finished, {recovered} recordings recovered, {reported} reported unrecoverable");
+    eprintln!(
+        "30 kills: {finished} demos finished, {recovered} recordings recovered, {reported} reported unrecoverable"
+    );
     assert!(finished > 0 && recovered > 0, "the kills should land both between and during recordings");
     assert!(!Path::new(&dir.path().join("index.json")).is_dir());
 }

@@ -156,13 +156,15 @@ fn an_abandoned_recording_recovers_to_the_samples_it_flushed() {
     assert!(!path.exists());
     let recovered = recover(&dir.path().join("d.mcap.partial")).unwrap();
     assert_eq!(recovered.samples, 40);
-    let read = read_demo(&path).unwrap();
+    // Named by the id its metadata holds.
+    assert_eq!(recovered.path, dir.path().join("demo-6.mcap"));
+    let read = read_demo(&recovered.path).unwrap();
     assert_eq!(read.arms[0].samples, demo.arms[0].samples[..40]);
     assert!(read.arms[1].samples.is_empty());
     assert!(read.info.notes.contains("recovered"));
     assert!(!dir.path().join("d.mcap.partial").exists());
     // A partial file that lost even its scene is reported, not turned into a demo.
-    std::fs::write(dir.path().join("e.mcap.partial"), &std::fs::read(&path).unwrap()[..300]).unwrap();
+    std::fs::write(dir.path().join("e.mcap.partial"), &std::fs::read(&recovered.path).unwrap()[..300]).unwrap();
     let err = recover(&dir.path().join("e.mcap.partial")).unwrap_err();
     assert!(err.to_string().contains("cannot recover"), "{err}");
     assert!(!dir.path().join("e.mcap").exists());

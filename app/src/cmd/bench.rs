@@ -24,6 +24,8 @@ pub enum What {
     Registration(RegistrationArgs),
     /// Robot: IK round trips, PR2 + rope simulation speed, head camera rate.
     Robot(super::bench_robot::RobotArgs),
+    /// Demo library: how long recording blocks its caller, and listing 1,000 demos.
+    Demos(super::bench_demos::DemosArgs),
 }
 
 /// Arguments of `lfd bench registration`.
@@ -48,6 +50,7 @@ pub fn run(args: &Args) -> Result<()> {
     match &args.what {
         What::Registration(a) => registration(a),
         What::Robot(a) => super::bench_robot::run(a),
+        What::Demos(a) => super::bench_demos::run(a),
     }
 }
 

@@ -106,7 +106,9 @@ fn warn_unreadable(unreadable: &[Unreadable]) {
 fn list(library: &Library, task: Option<&str>, json: bool) -> Result<()> {
     let (mut entries, unreadable) = library.entries()?;
     entries.retain(|e| task.is_none_or(|t| e.info.task == t));
-    entries.sort_by(|a, b| (&a.info.task, &a.info.step, a.info.created_unix_ns).cmp(&(&b.info.task, &b.info.step, b.info.created_unix_ns)));
+    entries.sort_by(|a, b| {
+        (&a.info.task, &a.info.step, a.info.created_unix_ns).cmp(&(&b.info.task, &b.info.step, b.info.created_unix_ns))
+    });
     warn_unreadable(&unreadable);
     if json {
         let demos: Vec<_> = entries.iter().map(entry_json).collect();
@@ -146,7 +148,11 @@ fn show(library: &Library, id: &str, json: bool) -> Result<()> {
     let segments = demo.segments();
     let c = &demo.scene.camera;
     if json {
-        let arms: Vec<_> = demo.arms.iter().map(|a| json!({ "arm": a.arm, "joint_names": a.joint_names, "samples": a.samples.len() })).collect();
+        let arms: Vec<_> = demo
+            .arms
+            .iter()
+            .map(|a| json!({ "arm": a.arm, "joint_names": a.joint_names, "samples": a.samples.len() }))
+            .collect();
         println!(
             "{}",
             json!({ "entry": entry_json(&entry), "camera": c, "cloud_points": demo.scene.cloud.points.len(),
@@ -154,13 +160,31 @@ fn show(library: &Library, id: &str, json: bool) -> Result<()> {
         );
         return Ok(());
     }
-    println!("{} ({} step {}, {}, created {})", demo.info.id, demo.info.task, demo.info.step, demo.info.source.name(), utc(demo.info.created_unix_ns));
+    println!(
+        "{} ({} step {}, {}, created {})",
+        demo.info.id,
+        demo.info.task,
+        demo.info.step,
+        demo.info.source.name(),
+        utc(demo.info.created_unix_ns)
+    );
     if !demo.info.notes.is_empty() {
         println!("notes: {}", demo.info.notes);
     }
     println!("file: {} ({} bytes)", library.absolute(&entry).display(), entry.size);
-    let classes = demo.scene.cloud.probabilities.as_ref().map_or_else(|| "unlabelled".to_owned(), |(k, _)| format!("{k} classes"));
-    println!("scene: {}x{} camera (fx {:.1}), cloud of {} points, {classes}", c.width, c.height, c.fx, demo.scene.cloud.points.len());
+    let classes = demo
+        .scene
+        .cloud
+        .probabilities
+        .as_ref()
+        .map_or_else(|| "unlabelled".to_owned(), |(k, _)| format!("{k} classes"));
+    println!(
+        "scene: {}x{} camera (fx {:.1}), cloud of {} points, {classes}",
+        c.width,
+        c.height,
+        c.fx,
+        demo.scene.cloud.points.len()
+    );
     for a in &demo.arms {
         println!("arm {}: {} samples of {} joints", a.arm, a.samples.len(), a.joint_names.len());
     }
@@ -180,7 +204,9 @@ fn check(library: &Library) -> Result<()> {
     for e in &entries {
         let path = library.absolute(e);
         match read_demo(&path) {
-            Ok(d) => println!("ok   {} ({} samples)", path.display(), d.arms.iter().map(|a| a.samples.len()).sum::<usize>()),
+            Ok(d) => {
+                println!("ok   {} ({} samples)", path.display(), d.arms.iter().map(|a| a.samples.len()).sum::<usize>())
+            }
             Err(err) => {
                 bad += 1;
                 println!("BAD  {err}");
@@ -207,8 +233,16 @@ fn export(library: &Library, id: &str, dir: &Path) -> Result<()> {
     }
     let files = [
         (paths[0].as_path(), ply::encode(&scene_cloud(&demo)).context("encoding the cloud")?),
-        (paths[1].as_path(), crate::cmd::scene::rgb_png_bytes(demo.scene.camera.width, demo.scene.camera.height, &demo.scene.rgb)?),
-        (paths[2].as_path(), serde_json::to_vec_pretty(&json!({ "info": demo.info, "camera": demo.scene.camera, "arms": demo.arms, "segments": demo.segments() }))?),
+        (
+            paths[1].as_path(),
+            crate::cmd::scene::rgb_png_bytes(demo.scene.camera.width, demo.scene.camera.height, &demo.scene.rgb)?,
+        ),
+        (
+            paths[2].as_path(),
+            serde_json::to_vec_pretty(
+                &json!({ "info": demo.info, "camera": demo.scene.camera, "arms": demo.arms, "segments": demo.segments() }),
+            )?,
+        ),
     ];
     crate::output::write_all_atomic(&files)?;
     for p in &paths {

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod bench;
+pub mod bench_demos;
 pub mod bench_robot;
 pub mod demo;
 pub mod demos;
