@@ -41,7 +41,7 @@ fn record(library: &Library, id: &str, task: &str, samples: u64) {
         notes: "test".into(),
     };
     let arms = [ArmSpec { arm: "left".into(), joint_names: vec!["a".into(), "b".into()] }];
-    let mut w = library.record(info, scene, &arms).unwrap();
+    let mut w = library.record(info, scene, &arms).expect("recording");
     for k in 0..samples {
         let sample = ArmSample {
             time_ns: 1 + k * 100_000_000,
@@ -49,9 +49,9 @@ fn record(library: &Library, id: &str, task: &str, samples: u64) {
             gripper_m: if k < 5 { 0.08 } else { 0.01 },
             joints: vec![0.0, 1.0],
         };
-        w.push("left", sample).unwrap();
+        w.push("left", sample).expect("a sample");
     }
-    w.finish().unwrap();
+    w.finish().expect("finishing");
 }
 
 #[test]

@@ -83,7 +83,7 @@ pub const ARM_STATE_SCHEMA: &str = r#"{
 }"#;
 
 /// A message ready to be written: schema (name, encoding, data), message encoding, bytes.
-pub struct Encoded {
+pub(crate) struct Encoded {
     /// Schema name.
     pub schema_name: String,
     /// Schema encoding (`protobuf`, `jsonschema`).
@@ -112,7 +112,7 @@ fn protobuf<M: Encode>(message: &M) -> Encoded {
 
 /// The metadata record's map.
 #[must_use]
-pub fn info_metadata(info: &DemoInfo) -> BTreeMap<String, String> {
+pub(crate) fn info_metadata(info: &DemoInfo) -> BTreeMap<String, String> {
     BTreeMap::from([
         ("format_version".into(), FORMAT_VERSION.to_string()),
         ("id".into(), info.id.clone()),
@@ -126,7 +126,7 @@ pub fn info_metadata(info: &DemoInfo) -> BTreeMap<String, String> {
 
 /// What is wrong with a metadata map, if anything: `Err((field, message))`; a version
 /// other than ours is `Err(("format_version", found))`.
-pub fn info_from_metadata(map: &BTreeMap<String, String>) -> Result<DemoInfo, (String, String)> {
+pub(crate) fn info_from_metadata(map: &BTreeMap<String, String>) -> Result<DemoInfo, (String, String)> {
     let get = |k: &str| map.get(k).cloned().ok_or_else(|| (k.to_owned(), "missing".to_owned()));
     let version = get("format_version")?;
     if version != FORMAT_VERSION.to_string() {
@@ -147,9 +147,9 @@ pub fn info_from_metadata(map: &BTreeMap<String, String>) -> Result<DemoInfo, (S
     Ok(info)
 }
 
-fn timestamp(unix_ns: u64) -> Option<Timestamp> {
+fn timestamp(unix_ns: u64) -> Timestamp {
     let sec = u32::try_from(unix_ns / 1_000_000_000).unwrap_or(u32::MAX);
-    Some(Timestamp::new(sec, (unix_ns % 1_000_000_000) as u32))
+    Timestamp::new(sec, (unix_ns % 1_000_000_000) as u32)
 }
 
 fn fox_pose(p: &Pose) -> FoxPose {
@@ -167,9 +167,9 @@ fn our_pose(p: Option<&FoxPose>) -> Option<Pose> {
 /// The scene's five messages, in topic order [`CAMERA`], [`CAMERA_POSE`], [`IMAGE`],
 /// [`DEPTH`], [`CLOUD`].
 #[must_use]
-pub fn scene_messages(scene: &Scene, unix_ns: u64) -> Vec<(&'static str, Encoded)> {
+pub(crate) fn scene_messages(scene: &Scene, unix_ns: u64) -> Vec<(&'static str, Encoded)> {
     let c = &scene.camera;
-    let stamp = timestamp(unix_ns);
+    let stamp = Some(timestamp(unix_ns));
     let calibration = CameraCalibration {
         timestamp: stamp,
         frame_id: CAMERA_FRAME.into(),
@@ -265,9 +265,9 @@ fn point_cloud(cloud: &Cloud, stamp: Option<Timestamp>) -> PointCloud {
 
 /// The two messages of one arm sample: tool pose, then state.
 #[must_use]
-pub fn sample_messages(sample: &ArmSample, unix_ns: u64) -> [Encoded; 2] {
+pub(crate) fn sample_messages(sample: &ArmSample, unix_ns: u64) -> [Encoded; 2] {
     let pose = PoseInFrame {
-        timestamp: timestamp(unix_ns),
+        timestamp: Some(timestamp(unix_ns)),
         frame_id: WORLD.into(),
         pose: Some(fox_pose(&sample.world_from_tool)),
     };
@@ -284,14 +284,14 @@ pub fn sample_messages(sample: &ArmSample, unix_ns: u64) -> [Encoded; 2] {
 }
 
 /// Decoding failures, as "what is wrong" text.
-pub type DecodeResult<T> = Result<T, String>;
+pub(crate) type DecodeResult<T> = Result<T, String>;
 
 fn decode<M: Decode>(data: &[u8], what: &str) -> DecodeResult<M> {
     M::decode(data).map_err(|e| format!("{what}: not a valid message of its schema ({e})"))
 }
 
 /// The camera from `/scene/camera` and `/scene/camera_pose`.
-pub fn decode_camera(calibration: &[u8], transform: &[u8]) -> DecodeResult<Camera> {
+pub(crate) fn decode_camera(calibration: &[u8], transform: &[u8]) -> DecodeResult<Camera> {
     let c: CameraCalibration = decode(calibration, CAMERA)?;
     let t: FrameTransform = decode(transform, CAMERA_POSE)?;
     if c.k.len() != 9 {
@@ -303,7 +303,7 @@ pub fn decode_camera(calibration: &[u8], transform: &[u8]) -> DecodeResult<Camer
 }
 
 /// An image of the expected size and encoding from `/scene/image` or `/scene/depth`.
-pub fn decode_image(data: &[u8], topic: &str, encoding: &str, camera: &Camera) -> DecodeResult<Vec<u8>> {
+pub(crate) fn decode_image(data: &[u8], topic: &str, encoding: &str, camera: &Camera) -> DecodeResult<Vec<u8>> {
     let image: RawImage = decode(data, topic)?;
     let bytes_per_pixel = if encoding == "rgb8" { 3 } else { 4 };
     if image.encoding != encoding
@@ -324,7 +324,7 @@ pub fn decode_image(data: &[u8], topic: &str, encoding: &str, camera: &Camera) -
 }
 
 /// The cloud from `/scene/cloud` (written by [`point_cloud`]).
-pub fn decode_cloud(data: &[u8]) -> DecodeResult<Cloud> {
+pub(crate) fn decode_cloud(data: &[u8]) -> DecodeResult<Cloud> {
     let cloud: PointCloud = decode(data, CLOUD)?;
     let classes = cloud.fields.iter().filter(|f| f.name.starts_with("prob_")).count();
     let (stride, fields) = cloud_layout(classes);
@@ -332,7 +332,7 @@ pub fn decode_cloud(data: &[u8]) -> DecodeResult<Cloud> {
         return Err(format!("{CLOUD}: fields x y z red green blue u v prob_0.. in lfd's layout expected"));
     }
     let stride = stride as usize;
-    if cloud.data.len() % stride != 0 {
+    if !cloud.data.len().is_multiple_of(stride) {
         return Err(format!(
             "{CLOUD}: field data has {} bytes, not a multiple of the stride {stride}",
             cloud.data.len()
@@ -352,12 +352,12 @@ pub fn decode_cloud(data: &[u8]) -> DecodeResult<Cloud> {
 }
 
 /// A tool pose from `/<arm>/tool`.
-pub fn decode_tool(data: &[u8], topic: &str) -> DecodeResult<Pose> {
+pub(crate) fn decode_tool(data: &[u8], topic: &str) -> DecodeResult<Pose> {
     let pose: PoseInFrame = decode(data, topic)?;
     our_pose(pose.pose.as_ref()).ok_or_else(|| format!("{topic}: field pose with position and orientation expected"))
 }
 
 /// An arm state from `/<arm>/state`.
-pub fn decode_state(data: &[u8], topic: &str) -> DecodeResult<ArmState> {
+pub(crate) fn decode_state(data: &[u8], topic: &str) -> DecodeResult<ArmState> {
     serde_json::from_slice(data).map_err(|e| format!("{topic}: not an lfd.ArmState JSON message ({e})"))
 }

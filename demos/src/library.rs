@@ -98,7 +98,8 @@ impl Library {
 
     /// Every finished demo file in the tree (not the trash), sorted.
     fn demo_files(&self) -> Vec<PathBuf> {
-        self.files(|name| name.ends_with(".mcap"))
+        // lfd writes the extension in lower case; other files are not its demos.
+        self.files(|name| std::path::Path::new(name).extension().is_some_and(|e| e == "mcap"))
     }
 
     /// Every recording cut short (`*.mcap.partial`), sorted.
@@ -148,7 +149,7 @@ impl Library {
                     changed = true;
                     match read_entry(path) {
                         Ok((info, duration_ns, messages)) => {
-                            entries.push(Entry { info, duration_ns, messages, path: relative, size, mtime_ns })
+                            entries.push(Entry { info, duration_ns, messages, path: relative, size, mtime_ns });
                         }
                         Err(error) => unreadable.push(Unreadable { path: path.clone(), error }),
                     }

@@ -83,7 +83,7 @@ fn scan(bytes: &[u8], lenient: bool) -> Scan {
                 break;
             }
             Ok(mcap::records::Record::Metadata(m)) if m.name == METADATA_NAME => {
-                out.info = Some(format::info_from_metadata(&m.metadata))
+                out.info = Some(format::info_from_metadata(&m.metadata));
             }
             Ok(mcap::records::Record::Schema { header, .. }) => {
                 schemas.insert(header.id, (header.name, header.encoding));
@@ -96,7 +96,7 @@ fn scan(bytes: &[u8], lenient: bool) -> Scan {
                 );
             }
             Ok(mcap::records::Record::Message { header, data }) => {
-                out.messages.push((header.channel_id, header.log_time, data.into_owned()))
+                out.messages.push((header.channel_id, header.log_time, data.into_owned()));
             }
             Ok(mcap::records::Record::Footer(_)) => out.complete = true,
             Ok(_) => {}
@@ -196,13 +196,13 @@ pub fn read_demo_bytes(bytes: &[u8], path: &Path) -> Result<Demo, DemoError> {
     let summary =
         mcap::Summary::read(bytes).map_err(|e| DemoError::corrupt(path, format!("summary: {}", describe(&e))))?;
     let demo = assemble(&scan, path, false)?;
-    if let Some(stats) = summary.and_then(|s| s.stats) {
-        if stats.message_count != scan.messages.len() as u64 {
-            return Err(DemoError::corrupt(
-                path,
-                format!("summary counts {} messages, the data holds {}", stats.message_count, scan.messages.len()),
-            ));
-        }
+    if let Some(stats) = summary.and_then(|s| s.stats)
+        && stats.message_count != scan.messages.len() as u64
+    {
+        return Err(DemoError::corrupt(
+            path,
+            format!("summary counts {} messages, the data holds {}", stats.message_count, scan.messages.len()),
+        ));
     }
     Ok(demo)
 }

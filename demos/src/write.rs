@@ -72,7 +72,7 @@ impl DemoWriter {
         arms: &[ArmSpec],
     ) -> Result<Self, DemoError> {
         let probe = Demo {
-            info: info.clone(),
+            info,
             scene,
             arms: arms
                 .iter()
@@ -106,7 +106,7 @@ impl DemoWriter {
         let specs = arms.to_vec();
         let worker_path = partial.clone();
         let worker = std::thread::Builder::new()
-            .name(format!("demo writer {}", info.id))
+            .name(format!("demo writer {}", probe.info.id))
             .spawn(move || work(file, &worker_path, &probe.info, &probe.scene, &specs, &receiver))
             .map_err(DemoError::io(&partial, "starting the writer thread"))?;
         Ok(Self {
@@ -270,13 +270,12 @@ impl Channels {
         if let Some(&id) = self.ids.get(topic) {
             return Ok(id);
         }
-        let schema = match self.schemas.get(&message.schema_name) {
-            Some(&id) => id,
-            None => {
-                let id = w.add_schema(&message.schema_name, &message.schema_encoding, &message.schema)?;
-                self.schemas.insert(message.schema_name.clone(), id);
-                id
-            }
+        let schema = if let Some(&id) = self.schemas.get(&message.schema_name) {
+            id
+        } else {
+            let id = w.add_schema(&message.schema_name, &message.schema_encoding, &message.schema)?;
+            self.schemas.insert(message.schema_name.clone(), id);
+            id
         };
         let id = w.add_channel(schema, topic, &message.encoding, metadata)?;
         self.ids.insert(topic.to_owned(), id);

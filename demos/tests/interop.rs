@@ -20,7 +20,7 @@ fn run(program: &Path, args: &[&str]) -> (bool, String) {
 }
 
 fn demo_file(dir: &Path) -> PathBuf {
-    common::write(&dir.join("demo-7.mcap"), &common::demo(7, 32, 24, 300, 3, 30)).unwrap()
+    common::write(&dir.join("demo-7.mcap"), &common::demo(7, 32, 24, 300, 3, 30)).expect("writing the demo")
 }
 
 #[test]

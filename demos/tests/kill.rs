@@ -108,6 +108,10 @@ fn killed_recorders_lose_nothing_that_was_finished() {
 }
 
 fn parse_id(id: &str) -> (u64, u64) {
-    let mut parts = id.strip_prefix("kill-").unwrap().split('-').map(|p| p.parse().unwrap());
-    (parts.next().unwrap(), parts.next().unwrap())
+    let mut parts = id
+        .strip_prefix("kill-")
+        .expect("a kill-<round>-<k> id")
+        .split('-')
+        .map(|p| p.parse().expect("a kill-<round>-<k> id"));
+    (parts.next().expect("a kill-<round>-<k> id"), parts.next().expect("a kill-<round>-<k> id"))
 }

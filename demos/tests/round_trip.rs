@@ -93,10 +93,11 @@ fn demos_are_never_overwritten() {
 
 /// A file whose `lfd.demo` metadata says format version `version`.
 fn with_version(path: &std::path::Path, version: &str) {
-    let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(path).unwrap())).unwrap();
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(path).expect("writing the test file")))
+        .expect("writing the test file");
     let metadata = std::collections::BTreeMap::from([("format_version".to_owned(), version.to_owned())]);
-    w.write_metadata(&mcap::records::Metadata { name: "lfd.demo".into(), metadata }).unwrap();
-    w.finish().unwrap();
+    w.write_metadata(&mcap::records::Metadata { name: "lfd.demo".into(), metadata }).expect("writing the test file");
+    w.finish().expect("writing the test file");
 }
 
 #[test]
@@ -151,7 +152,7 @@ fn an_abandoned_recording_recovers_to_the_samples_it_flushed() {
     }
     w.flush().unwrap();
     // While the writer lives, its recording is not recovered from under it.
-    assert!(matches!(recover(&w.partial_path().to_path_buf()), Err(DemoError::Busy { .. })));
+    assert!(matches!(recover(w.partial_path()), Err(DemoError::Busy { .. })));
     drop(w);
     assert!(!path.exists());
     let recovered = recover(&dir.path().join("d.mcap.partial")).unwrap();
@@ -207,4 +208,45 @@ fn the_library_lists_removes_to_trash_and_rebuilds_a_stale_index() {
     let (entries, unreadable) = library.entries().unwrap();
     assert_eq!((entries.len(), unreadable.len()), (4, 1));
     assert!(unreadable[0].error.to_string().contains("junk.mcap"));
+}
+
+#[test]
+fn two_writers_on_one_library_keep_the_index_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let workers: Vec<_> = (0..2u64)
+        .map(|w| {
+            let root = dir.path().to_path_buf();
+            std::thread::spawn(move || {
+                let library = Library::new(root);
+                for k in 0..8 {
+                    let mut demo = common::demo(w * 100 + k, 8, 6, 30, 0, 12);
+                    demo.info.step = (1 + k % 2).to_string();
+                    let mut writer =
+                        library.record(demo.info.clone(), demo.scene.clone(), &common::specs(&demo)).unwrap();
+                    for s in &demo.arms[0].samples {
+                        writer.push("left", s.clone()).unwrap();
+                    }
+                    writer.finish().unwrap();
+                    // Each writer also lists, which rewrites the index, while the other writes.
+                    let (entries, unreadable) = library.entries().unwrap();
+                    assert!(unreadable.is_empty());
+                    assert!(entries.len() > k as usize);
+                }
+            })
+        })
+        .collect();
+    for w in workers {
+        w.join().unwrap();
+    }
+    let index: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("index.json")).unwrap()).unwrap();
+    let (entries, _) = Library::new(dir.path()).entries().unwrap();
+    assert_eq!(entries.len(), 16);
+    assert_eq!(index["entries"].as_array().unwrap().len(), 16);
+    assert!(
+        std::fs::read_dir(dir.path())
+            .unwrap()
+            .flatten()
+            .all(|e| !e.file_name().to_string_lossy().starts_with(".index.json."))
+    );
 }

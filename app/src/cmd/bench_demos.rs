@@ -47,7 +47,7 @@ fn sample(k: u64) -> ArmSample {
         time_ns: 1 + k * 33_333_333,
         world_from_tool: Pose {
             translation: [0.5 + 0.1 * t.sin(), 0.2, 0.9],
-            rotation_xyzw: [0.0, 0.707_106_781_186_547_6, 0.0, 0.707_106_781_186_547_6],
+            rotation_xyzw: [0.0, std::f64::consts::FRAC_1_SQRT_2, 0.0, std::f64::consts::FRAC_1_SQRT_2],
         },
         gripper_m: if k % 60 < 30 { 0.08 } else { 0.012 },
         joints: (0..7).map(|j| (t + f64::from(j)).sin()).collect(),

@@ -205,7 +205,7 @@ fn check(library: &Library) -> Result<()> {
         let path = library.absolute(e);
         match read_demo(&path) {
             Ok(d) => {
-                println!("ok   {} ({} samples)", path.display(), d.arms.iter().map(|a| a.samples.len()).sum::<usize>())
+                println!("ok   {} ({} samples)", path.display(), d.arms.iter().map(|a| a.samples.len()).sum::<usize>());
             }
             Err(err) => {
                 bad += 1;
@@ -290,7 +290,7 @@ fn recover(library: &Library) -> Result<()> {
 /// `YYYY-MM-DD HH:MM:SS` in UTC from nanoseconds since the epoch.
 fn utc(unix_ns: u64) -> String {
     let secs = unix_ns / 1_000_000_000;
-    let (days, rest) = ((secs / 86_400) as i64, secs % 86_400);
+    let (days, rest) = (i64::try_from(secs / 86_400).unwrap_or(i64::MAX), secs % 86_400);
     // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
     let z = days + 719_468;
     let era = z.div_euclid(146_097);
