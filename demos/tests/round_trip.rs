@@ -250,3 +250,60 @@ fn two_writers_on_one_library_keep_the_index_whole() {
             .all(|e| !e.file_name().to_string_lossy().starts_with(".index.json."))
     );
 }
+
+/// A copy of the demo file `from` in which the first message of `topic` is `replacement`
+/// (written with the plain mcap crate, so every structure and CRC is valid).
+fn with_message(from: &std::path::Path, to: &std::path::Path, topic: &str, replacement: &[u8]) {
+    let bytes = std::fs::read(from).expect("reading the demo");
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(to).expect("creating the copy")))
+        .expect("a writer");
+    let summary = mcap::Summary::read(&bytes).expect("a summary").expect("a summary");
+    for index in &summary.metadata_indexes {
+        w.write_metadata(&mcap::read::metadata(&bytes, index).expect("metadata")).expect("copying metadata");
+    }
+    let mut replaced = false;
+    for message in mcap::MessageStream::new(&bytes).expect("messages") {
+        let mut message = message.expect("a message");
+        if message.channel.topic == topic && !replaced {
+            message.data = std::borrow::Cow::Owned(replacement.to_vec());
+            replaced = true;
+        }
+        w.write(&message).expect("copying a message");
+    }
+    w.finish().expect("finishing the copy");
+}
+
+#[test]
+fn bad_values_in_a_well_formed_file_are_refused_at_read() {
+    use foxglove::Encode;
+    use foxglove::messages::{Pose, PoseInFrame, Quaternion, Vector3};
+    let dir = tempfile::tempdir().unwrap();
+    let demo = common::demo(8, 8, 6, 10, 0, 5);
+    let good = common::write(&dir.path().join("demo-8.mcap"), &demo).unwrap();
+    let bad = dir.path().join("bad").join("demo-8.mcap");
+    std::fs::create_dir_all(bad.parent().unwrap()).unwrap();
+    let nan_pose = PoseInFrame {
+        timestamp: None,
+        frame_id: "world".into(),
+        pose: Some(Pose {
+            position: Some(Vector3 { x: f64::NAN, y: 0.0, z: 0.0 }),
+            orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }),
+        }),
+    };
+    let mut data = Vec::new();
+    nan_pose.encode(&mut data).unwrap();
+    with_message(&good, &bad, "/left/tool", &data);
+    let err = read_demo(&bad).unwrap_err();
+    assert!(err.to_string().contains("arms[0].samples[0].world_from_tool"), "{err}");
+    with_message(
+        &good,
+        &bad.with_file_name("demo-8b.mcap"),
+        "/right/state",
+        br#"{"gripper_m": 0.08, "joints": [1.0]}"#,
+    );
+    let err = read_demo(&bad.with_file_name("demo-8b.mcap")).unwrap_err();
+    assert!(err.to_string().contains("joints") && err.to_string().contains("1 values for 7 joint names"), "{err}");
+    with_message(&good, &bad.with_file_name("demo-8c.mcap"), "/scene/image", b"\x08\x01");
+    let err = read_demo(&bad.with_file_name("demo-8c.mcap")).unwrap_err();
+    assert!(err.to_string().contains("/scene/image"), "{err}");
+}
