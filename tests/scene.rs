@@ -204,3 +204,40 @@ fn any_pr2_description_can_be_used_and_pybullet_errors_carry_its_message() {
     assert!(stderr.contains("pybullet: loadURDF") && stderr.contains("Cannot load URDF"), "{stderr}");
     assert!(!out.exists());
 }
+
+#[test]
+fn appearance_dataset_labels_patches_from_ground_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("patches");
+    let o = lfd(&[
+        "appearance",
+        "dataset",
+        "--task",
+        "rope",
+        "--scenes",
+        "3",
+        "--seed",
+        "40",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let manifest: Value = serde_json::from_slice(&std::fs::read(out.join("dataset.json")).unwrap()).unwrap();
+    let samples = manifest["samples"].as_array().unwrap();
+    let counts: Vec<u64> = manifest["class_counts"].as_array().unwrap().iter().map(|c| c.as_u64().unwrap()).collect();
+    assert_eq!(manifest["classes"], serde_json::json!(["endpoint", "crossing", "regular", "background"]));
+    // Two ends per rope (several voxels each), crossings in the loop scenes, and background.
+    assert!(counts.iter().all(|&c| c > 0), "{counts:?}");
+    assert_eq!(counts.iter().sum::<u64>(), samples.len() as u64);
+    assert_eq!(std::fs::metadata(out.join("patches.bin")).unwrap().len(), samples.len() as u64 * 64 * 64 * 3);
+    let seeds: std::collections::BTreeSet<u64> = samples.iter().map(|s| s["seed"].as_u64().unwrap()).collect();
+    assert_eq!(seeds.into_iter().collect::<Vec<_>>(), [40, 41, 42]);
+    // Bad requests: no output.
+    let other = dir.path().join("other");
+    let o = lfd(&["appearance", "dataset", "--task", "cloth", "--scenes", "1", "--out", other.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = lfd(&["appearance", "dataset", "--task", "rope", "--scenes", "1", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).1.contains("already exists"));
+    assert!(!other.exists());
+}

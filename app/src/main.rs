@@ -44,6 +44,8 @@ enum Command {
     /// Rank SOURCE clouds by how well they register to TARGET.
     #[command(allow_negative_numbers = true)]
     Rank(cmd::rank::Args),
+    /// Appearance: patch datasets labelled from simulation ground truth.
+    Appearance(cmd::appearance::Args),
     /// The demo library: list, show, check, remove, export and recover demonstrations.
     Demos(cmd::demos::Args),
     /// Generate and check simulated rope and towel scenes with ground truth.
@@ -69,6 +71,7 @@ fn main() -> ExitCode {
         Command::Register(args) => cmd::register::run(&args),
         Command::Warp(args) => cmd::warp::run(&args),
         Command::Rank(args) => cmd::rank::run(&args),
+        Command::Appearance(args) => cmd::appearance::run(&args),
         Command::Demos(args) => cmd::demos::run(&args),
         Command::Scene(args) => cmd::scene::run(&args),
         Command::Bench(args) => cmd::bench::run(&args),

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod appearance;
 pub mod bench;
 pub mod bench_demos;
 pub mod bench_robot;
