@@ -30,6 +30,9 @@ if [ ! -f "$venv/.complete" ]; then
     "$venv/bin/python" -m pip install --quiet -r "$requirements"
     touch "$venv/.complete"
 fi
+# libtorch for tch, at a path that does not name the Python version (.cargo/config.toml).
+torch_dir=$("$venv/bin/python" -c 'import os, torch; print(os.path.dirname(torch.__file__))' 2>/dev/null)
+[ -n "$torch_dir" ] && ln -sfn "$torch_dir" "$venv/libtorch"
 flock -u 9
 
 if [ -L "$root/.venv" ] || [ ! -e "$root/.venv" ]; then

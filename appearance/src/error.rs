@@ -30,6 +30,14 @@ pub enum AppearanceError {
         /// Image height.
         height: u32,
     },
+    /// A model file is missing, damaged, or not a model of this kind.
+    #[error("model {path}: {message}")]
+    Model {
+        /// The weights file.
+        path: std::path::PathBuf,
+        /// What is wrong.
+        message: String,
+    },
     /// A parameter is out of its range.
     #[error("{what}: {message}")]
     Parameter {

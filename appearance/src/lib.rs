@@ -2,6 +2,7 @@
 //! the 64×64 image patch around each, and, for training, each patch's class from the
 //! simulation's ground truth.
 
+pub mod cnn;
 pub mod color;
 pub mod error;
 pub mod labels;

@@ -1,0 +1,303 @@
+//! The patch classifier: the paper's CNN (3) of Tables I-II, in tch (libtorch).
+//!
+//! conv1 64 filters 11×11 stride 4 (64×64 -> 14×14), ReLU; conv2 32 filters 5×5
+//! (-> 10×10), ReLU; max-pool 3×3 stride 2 (-> 4×4); fc6 256, fc7 256 (ReLU, dropout 0.5
+//! in training); fc8 one output per class. No padding and no pool after conv1. With 4
+//! classes it has 272,676 parameters.
+//!
+//! A model is two files: the weights as safetensors, and a JSON sidecar beside it
+//! (`<model>.json`) with the classes, the input normalisation and how it was trained.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use tch::nn::{self, ModuleT, OptimizerConfig};
+use tch::{Device, Kind, Tensor};
+
+use crate::error::AppearanceError;
+use crate::patch::PATCH;
+
+/// What a model is, beside its weights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelInfo {
+    /// Architecture name.
+    pub architecture: String,
+    /// Class names, in output order.
+    pub classes: Vec<String>,
+    /// Per-channel mean of the training patches (RGB in 0..1).
+    pub mean: [f32; 3],
+    /// Per-channel standard deviation.
+    pub std: [f32; 3],
+    /// How it was trained (free-form: data, epochs, accuracy).
+    pub training: serde_json::Value,
+}
+
+/// The network's layers.
+#[derive(Debug)]
+struct Net {
+    conv1: nn::Conv2D,
+    conv2: nn::Conv2D,
+    fc6: nn::Linear,
+    fc7: nn::Linear,
+    fc8: nn::Linear,
+}
+
+impl Net {
+    fn new(p: &nn::Path, classes: i64) -> Self {
+        let stride4 = nn::ConvConfig { stride: 4, ..nn::ConvConfig::default() };
+        Self {
+            conv1: nn::conv2d(p / "conv1", 3, 64, 11, stride4),
+            conv2: nn::conv2d(p / "conv2", 64, 32, 5, nn::ConvConfig::default()),
+            fc6: nn::linear(p / "fc6", 32 * 4 * 4, 256, nn::LinearConfig::default()),
+            fc7: nn::linear(p / "fc7", 256, 256, nn::LinearConfig::default()),
+            fc8: nn::linear(p / "fc8", 256, classes, nn::LinearConfig::default()),
+        }
+    }
+}
+
+impl ModuleT for Net {
+    fn forward_t(&self, x: &Tensor, train: bool) -> Tensor {
+        x.apply(&self.conv1)
+            .relu()
+            .apply(&self.conv2)
+            .relu()
+            .max_pool2d([3, 3], [2, 2], [0, 0], [1, 1], false)
+            .flatten(1, -1)
+            .apply(&self.fc6)
+            .relu()
+            .dropout(0.5, train)
+            .apply(&self.fc7)
+            .relu()
+            .dropout(0.5, train)
+            .apply(&self.fc8)
+    }
+}
+
+/// A patch classifier with its weights.
+#[derive(Debug)]
+pub struct PatchNet {
+    vs: nn::VarStore,
+    net: Net,
+    /// What it is.
+    pub info: ModelInfo,
+}
+
+/// The architecture's name in sidecars.
+pub const ARCHITECTURE: &str = "huang2015-cnn3";
+
+impl PatchNet {
+    /// A freshly initialised network for `classes` (seeded for repeatable training).
+    #[must_use]
+    pub fn new(classes: Vec<String>, mean: [f32; 3], std: [f32; 3], seed: i64) -> Self {
+        tch::manual_seed(seed);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let net = Net::new(&vs.root(), classes.len() as i64);
+        Self { vs, net, info: ModelInfo { architecture: ARCHITECTURE.into(), classes, mean, std, training: serde_json::Value::Null } }
+    }
+
+    /// Number of trainable parameters.
+    #[must_use]
+    pub fn parameter_count(&self) -> i64 {
+        self.vs.trainable_variables().iter().map(Tensor::numel).sum::<usize>() as i64
+    }
+
+    /// The normalised NCHW float tensor of `count` patches (row-major RGB bytes).
+    #[must_use]
+    pub fn input(&self, patches: &[u8], count: usize) -> Tensor {
+        let x = Tensor::from_slice(patches).view([count as i64, PATCH as i64, PATCH as i64, 3]).permute([0, 3, 1, 2]).contiguous().to_kind(Kind::Float) / 255.0;
+        let mean = Tensor::from_slice(&self.info.mean).view([1, 3, 1, 1]);
+        let std = Tensor::from_slice(&self.info.std).view([1, 3, 1, 1]);
+        (x - mean) / std
+    }
+
+    /// Class probabilities of `count` patches, row-major `count × classes`, computed in
+    /// batches of 256.
+    ///
+    /// # Errors
+    /// [`AppearanceError::Length`] when `patches` is not `count` patches.
+    pub fn probabilities(&self, patches: &[u8], count: usize) -> Result<Vec<f32>, AppearanceError> {
+        let per = PATCH * PATCH * 3;
+        if patches.len() != count * per {
+            return Err(AppearanceError::Length { what: "patch bytes", expected: count * per, got: patches.len() });
+        }
+        let _guard = tch::no_grad_guard();
+        let mut out = Vec::with_capacity(count * self.info.classes.len());
+        for start in (0..count).step_by(256) {
+            let n = 256.min(count - start);
+            let p = self.net.forward_t(&self.input(&patches[start * per..(start + n) * per], n), false).softmax(-1, Kind::Float);
+            out.extend(Vec::<f32>::try_from(p.flatten(0, -1)).unwrap_or_default());
+        }
+        Ok(out)
+    }
+
+    /// Logits in training mode (dropout on) for a normalised batch.
+    fn train_logits(&self, x: &Tensor) -> Tensor {
+        self.net.forward_t(x, true)
+    }
+
+    /// Saves the weights (safetensors) and the sidecar `<path>.json`.
+    ///
+    /// # Errors
+    /// [`AppearanceError::Model`] when a file cannot be written.
+    pub fn save(&self, path: &Path) -> Result<(), AppearanceError> {
+        let model_error = |e: String| AppearanceError::Model { path: path.to_path_buf(), message: e };
+        self.vs.save(path).map_err(|e| model_error(e.to_string()))?;
+        let sidecar = serde_json::to_vec_pretty(&self.info).map_err(|e| model_error(e.to_string()))?;
+        std::fs::write(sidecar_path(path), sidecar).map_err(|e| model_error(format!("writing the sidecar: {e}")))
+    }
+
+    /// Loads a model saved by [`PatchNet::save`].
+    ///
+    /// # Errors
+    /// [`AppearanceError::Model`] for a missing, corrupted or mismatched file (another
+    /// architecture, or weights for another class count than the sidecar's).
+    pub fn load(path: &Path) -> Result<Self, AppearanceError> {
+        let model_error = |e: String| AppearanceError::Model { path: path.to_path_buf(), message: e };
+        let sidecar = sidecar_path(path);
+        let text = std::fs::read(&sidecar).map_err(|e| model_error(format!("reading its sidecar {}: {e}", sidecar.display())))?;
+        let info: ModelInfo = serde_json::from_slice(&text).map_err(|e| model_error(format!("sidecar {}: {e}", sidecar.display())))?;
+        if info.architecture != ARCHITECTURE || info.classes.is_empty() {
+            return Err(model_error(format!("sidecar: architecture `{}` with {} classes; {ARCHITECTURE} expected", info.architecture, info.classes.len())));
+        }
+        let mut model = Self::new(info.classes.clone(), info.mean, info.std, 0);
+        model.info = info;
+        model.vs.load(path).map_err(|e| model_error(format!("weights: {e}")))?;
+        Ok(model)
+    }
+}
+
+/// `<model>.json` beside the weights.
+#[must_use]
+pub fn sidecar_path(path: &Path) -> PathBuf {
+    let mut name = path.as_os_str().to_os_string();
+    name.push(".json");
+    PathBuf::from(name)
+}
+
+/// Training settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainParams {
+    /// Passes over the training set.
+    pub epochs: usize,
+    /// Patches per step.
+    pub batch: usize,
+    /// Adam learning rate.
+    pub learning_rate: f64,
+    /// Seed of initialisation, shuffling and augmentation.
+    pub seed: i64,
+}
+
+impl Default for TrainParams {
+    fn default() -> Self {
+        Self { epochs: 15, batch: 128, learning_rate: 1e-3, seed: 0 }
+    }
+}
+
+/// One epoch's figures.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Epoch {
+    /// Mean training loss.
+    pub loss: f64,
+    /// Validation accuracy.
+    pub accuracy: f64,
+}
+
+/// Per-channel mean and standard deviation of patches (RGB, 0..1).
+#[must_use]
+pub fn channel_stats(patches: &[u8]) -> ([f32; 3], [f32; 3]) {
+    let mut sum = [0.0f64; 3];
+    let mut sq = [0.0f64; 3];
+    for px in patches.chunks_exact(3) {
+        for k in 0..3 {
+            let v = f64::from(px[k]) / 255.0;
+            sum[k] += v;
+            sq[k] += v * v;
+        }
+    }
+    let n = (patches.len() / 3).max(1) as f64;
+    let mean = sum.map(|s| s / n);
+    let std: [f64; 3] = std::array::from_fn(|k| (sq[k] / n - mean[k] * mean[k]).max(1e-6).sqrt());
+    (mean.map(|m| m as f32), std.map(|s| s as f32))
+}
+
+/// Trains `model` on `train` patches with `labels`, checking `valid` after each epoch,
+/// and keeps the weights of the best epoch. Augments with flips and quarter turns (patch
+/// classes do not depend on orientation). `progress` sees each epoch.
+///
+/// # Errors
+/// [`AppearanceError::Length`] when patches and labels disagree.
+pub fn train(
+    model: &mut PatchNet,
+    train: (&[u8], &[i64]),
+    valid: (&[u8], &[i64]),
+    params: &TrainParams,
+    mut progress: impl FnMut(usize, Epoch),
+) -> Result<Vec<Epoch>, AppearanceError> {
+    let per = PATCH * PATCH * 3;
+    for (what, (bytes, labels)) in [("training patches", train), ("validation patches", valid)] {
+        if bytes.len() != labels.len() * per {
+            return Err(AppearanceError::Length { what, expected: labels.len() * per, got: bytes.len() });
+        }
+    }
+    tch::manual_seed(params.seed);
+    let mut optimizer = nn::Adam::default().build(&model.vs, params.learning_rate).map_err(|e| AppearanceError::Model { path: PathBuf::new(), message: e.to_string() })?;
+    let x_all = model.input(train.0, train.1.len());
+    let y_all = Tensor::from_slice(train.1);
+    let mut best: Option<(f64, Vec<(String, Tensor)>)> = None;
+    let mut history = Vec::new();
+    for epoch in 0..params.epochs {
+        let order = Tensor::randperm(train.1.len() as i64, (Kind::Int64, Device::Cpu));
+        let (mut total, mut batches) = (0.0, 0);
+        for start in (0..train.1.len()).step_by(params.batch) {
+            let n = params.batch.min(train.1.len() - start) as i64;
+            let idx = order.narrow(0, start as i64, n);
+            let mut x = x_all.index_select(0, &idx);
+            let y = y_all.index_select(0, &idx);
+            // Random quarter turn and flip, one per batch.
+            let turns = Tensor::randint(4, [1], (Kind::Int64, Device::Cpu)).int64_value(&[0]);
+            x = x.rot90(turns, [2, 3]);
+            if Tensor::randint(2, [1], (Kind::Int64, Device::Cpu)).int64_value(&[0]) == 1 {
+                x = x.flip([3]);
+            }
+            let loss = model.train_logits(&x).cross_entropy_for_logits(&y);
+            optimizer.backward_step(&loss);
+            total += loss.double_value(&[]);
+            batches += 1;
+        }
+        let accuracy = accuracy(model, valid.0, valid.1)?;
+        let e = Epoch { loss: total / f64::from(batches.max(1)), accuracy };
+        progress(epoch, e);
+        history.push(e);
+        if best.as_ref().is_none_or(|(a, _)| accuracy > *a) {
+            let snapshot = model.vs.variables().into_iter().map(|(k, v)| (k, v.detach().copy())).collect();
+            best = Some((accuracy, snapshot));
+        }
+    }
+    if let Some((_, weights)) = best {
+        let _guard = tch::no_grad_guard();
+        let mut variables = model.vs.variables();
+        for (name, value) in weights {
+            if let Some(v) = variables.get_mut(&name) {
+                v.copy_(&value);
+            }
+        }
+    }
+    Ok(history)
+}
+
+/// The fraction of `labels` the model's most probable class matches.
+///
+/// # Errors
+/// As [`PatchNet::probabilities`].
+pub fn accuracy(model: &PatchNet, patches: &[u8], labels: &[i64]) -> Result<f64, AppearanceError> {
+    let k = model.info.classes.len();
+    let p = model.probabilities(patches, labels.len())?;
+    let right = labels.iter().enumerate().filter(|&(i, &y)| argmax(&p[i * k..(i + 1) * k]) == y as usize).count();
+    Ok(right as f64 / labels.len().max(1) as f64)
+}
+
+/// Index of the largest value.
+#[must_use]
+pub fn argmax(values: &[f32]) -> usize {
+    values.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(i, _)| i)
+}
