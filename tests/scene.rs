@@ -241,3 +241,94 @@ fn appearance_dataset_labels_patches_from_ground_truth() {
     assert!(text(&o).1.contains("already exists"));
     assert!(!other.exists());
 }
+
+#[test]
+fn train_eval_and_label_with_the_patch_cnn() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let model = dir.path().join("model/rope.safetensors");
+    assert!(
+        lfd(&[
+            "appearance",
+            "dataset",
+            "--task",
+            "rope",
+            "--scenes",
+            "5",
+            "--seed",
+            "70",
+            "--out",
+            data.to_str().unwrap()
+        ])
+        .status
+        .success()
+    );
+    let o = lfd(&[
+        "appearance",
+        "train",
+        "--data",
+        data.to_str().unwrap(),
+        "--out",
+        model.to_str().unwrap(),
+        "--epochs",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    assert!(text(&o).1.contains("epoch   2/2"), "per-epoch progress: {}", text(&o).1);
+    let sidecar: Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("model/rope.safetensors.json")).unwrap()).unwrap();
+    assert_eq!(sidecar["training"]["parameters"], 272_676);
+    assert_eq!(sidecar["training"]["history"].as_array().unwrap().len(), 2);
+    let o =
+        lfd(&["appearance", "eval", "--model", model.to_str().unwrap(), "--data", data.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let eval: Value = serde_json::from_str(&text(&o).0).unwrap();
+    let confusion = eval["confusion"].as_array().unwrap();
+    let total: u64 = confusion.iter().flat_map(|r| r.as_array().unwrap()).map(|n| n.as_u64().unwrap()).sum();
+    assert_eq!(total, eval["patches"].as_u64().unwrap());
+    // Label a fresh scene with it.
+    let scene = dir.path().join("scene");
+    assert!(generate("rope", "2", &scene, &["--seed", "3"]).status.success());
+    let labelled = dir.path().join("labelled.ply");
+    let s = |p: &str| scene.join(p).to_str().unwrap().to_owned();
+    let o = lfd(&[
+        "label",
+        &s("cloud.ply"),
+        "--image",
+        &s("image.png"),
+        "--camera",
+        &s("scene.json"),
+        "--model",
+        model.to_str().unwrap(),
+        "--out",
+        labelled.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let (n, names) = ply_header(&labelled);
+    assert!(n > 20 && n < 1000, "{n} points after preprocessing");
+    assert!(names.iter().any(|p| p == "prob_3") && !names.iter().any(|p| p == "prob_4"));
+    // A model for other classes, and a cloud without pixels, are refused.
+    let o = lfd(&[
+        "label",
+        &s("scene.json"),
+        "--image",
+        &s("image.png"),
+        "--camera",
+        &s("scene.json"),
+        "--model",
+        model.to_str().unwrap(),
+        "--out",
+        labelled.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let o = lfd(&[
+        "appearance",
+        "eval",
+        "--model",
+        dir.path().join("absent.safetensors").to_str().unwrap(),
+        "--data",
+        data.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("absent.safetensors"), "{}", text(&o).1);
+}

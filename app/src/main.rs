@@ -44,7 +44,9 @@ enum Command {
     /// Rank SOURCE clouds by how well they register to TARGET.
     #[command(allow_negative_numbers = true)]
     Rank(cmd::rank::Args),
-    /// Appearance: patch datasets labelled from simulation ground truth.
+    /// Label a camera cloud with the patch CNN's class probabilities.
+    Label(cmd::label::Args),
+    /// Appearance: patch datasets from simulation, training and evaluating the patch CNN.
     Appearance(cmd::appearance::Args),
     /// The demo library: list, show, check, remove, export and recover demonstrations.
     Demos(cmd::demos::Args),
@@ -72,6 +74,7 @@ fn main() -> ExitCode {
         Command::Warp(args) => cmd::warp::run(&args),
         Command::Rank(args) => cmd::rank::run(&args),
         Command::Appearance(args) => cmd::appearance::run(&args),
+        Command::Label(args) => cmd::label::run(&args),
         Command::Demos(args) => cmd::demos::run(&args),
         Command::Scene(args) => cmd::scene::run(&args),
         Command::Bench(args) => cmd::bench::run(&args),

@@ -1,12 +1,16 @@
 //! The patch classifier: the paper's CNN (3) of Tables I-II, in tch (libtorch).
 //!
-//! conv1 64 filters 11×11 stride 4 (64×64 -> 14×14), ReLU; conv2 32 filters 5×5
-//! (-> 10×10), ReLU; max-pool 3×3 stride 2 (-> 4×4); fc6 256, fc7 256 (ReLU, dropout 0.5
+//! conv1 64 filters 11x11 stride 4 (64x64 -> 14x14), ReLU; conv2 32 filters 5x5
+//! (-> 10x10), ReLU; max-pool 3x3 stride 2 (-> 4x4); fc6 256, fc7 256 (ReLU, dropout 0.5
 //! in training); fc8 one output per class. No padding and no pool after conv1. With 4
 //! classes it has 272,676 parameters.
 //!
 //! A model is two files: the weights as safetensors, and a JSON sidecar beside it
 //! (`<model>.json`) with the classes, the input normalisation and how it was trained.
+
+// libtorch sizes tensors in i64; the counts cast here are patch and class counts, far
+// below 2^63.
+#![allow(clippy::cast_possible_wrap)]
 
 use std::path::{Path, PathBuf};
 
@@ -92,7 +96,17 @@ impl PatchNet {
         tch::manual_seed(seed);
         let vs = nn::VarStore::new(Device::Cpu);
         let net = Net::new(&vs.root(), classes.len() as i64);
-        Self { vs, net, info: ModelInfo { architecture: ARCHITECTURE.into(), classes, mean, std, training: serde_json::Value::Null } }
+        Self {
+            vs,
+            net,
+            info: ModelInfo {
+                architecture: ARCHITECTURE.into(),
+                classes,
+                mean,
+                std,
+                training: serde_json::Value::Null,
+            },
+        }
     }
 
     /// Number of trainable parameters.
@@ -102,9 +116,13 @@ impl PatchNet {
     }
 
     /// The normalised NCHW float tensor of `count` patches (row-major RGB bytes).
-    #[must_use]
     pub fn input(&self, patches: &[u8], count: usize) -> Tensor {
-        let x = Tensor::from_slice(patches).view([count as i64, PATCH as i64, PATCH as i64, 3]).permute([0, 3, 1, 2]).contiguous().to_kind(Kind::Float) / 255.0;
+        let x = Tensor::from_slice(patches)
+            .view([count as i64, PATCH as i64, PATCH as i64, 3])
+            .permute([0, 3, 1, 2])
+            .contiguous()
+            .to_kind(Kind::Float)
+            / 255.0;
         let mean = Tensor::from_slice(&self.info.mean).view([1, 3, 1, 1]);
         let std = Tensor::from_slice(&self.info.std).view([1, 3, 1, 1]);
         (x - mean) / std
@@ -124,7 +142,10 @@ impl PatchNet {
         let mut out = Vec::with_capacity(count * self.info.classes.len());
         for start in (0..count).step_by(256) {
             let n = 256.min(count - start);
-            let p = self.net.forward_t(&self.input(&patches[start * per..(start + n) * per], n), false).softmax(-1, Kind::Float);
+            let p = self
+                .net
+                .forward_t(&self.input(&patches[start * per..(start + n) * per], n), false)
+                .softmax(-1, Kind::Float);
             out.extend(Vec::<f32>::try_from(p.flatten(0, -1)).unwrap_or_default());
         }
         Ok(out)
@@ -154,10 +175,16 @@ impl PatchNet {
     pub fn load(path: &Path) -> Result<Self, AppearanceError> {
         let model_error = |e: String| AppearanceError::Model { path: path.to_path_buf(), message: e };
         let sidecar = sidecar_path(path);
-        let text = std::fs::read(&sidecar).map_err(|e| model_error(format!("reading its sidecar {}: {e}", sidecar.display())))?;
-        let info: ModelInfo = serde_json::from_slice(&text).map_err(|e| model_error(format!("sidecar {}: {e}", sidecar.display())))?;
+        let text = std::fs::read(&sidecar)
+            .map_err(|e| model_error(format!("reading its sidecar {}: {e}", sidecar.display())))?;
+        let info: ModelInfo =
+            serde_json::from_slice(&text).map_err(|e| model_error(format!("sidecar {}: {e}", sidecar.display())))?;
         if info.architecture != ARCHITECTURE || info.classes.is_empty() {
-            return Err(model_error(format!("sidecar: architecture `{}` with {} classes; {ARCHITECTURE} expected", info.architecture, info.classes.len())));
+            return Err(model_error(format!(
+                "sidecar: architecture `{}` with {} classes; {ARCHITECTURE} expected",
+                info.architecture,
+                info.classes.len()
+            )));
         }
         let mut model = Self::new(info.classes.clone(), info.mean, info.std, 0);
         model.info = info;
@@ -240,7 +267,9 @@ pub fn train(
         }
     }
     tch::manual_seed(params.seed);
-    let mut optimizer = nn::Adam::default().build(&model.vs, params.learning_rate).map_err(|e| AppearanceError::Model { path: PathBuf::new(), message: e.to_string() })?;
+    let mut optimizer = nn::Adam::default()
+        .build(&model.vs, params.learning_rate)
+        .map_err(|e| AppearanceError::Model { path: PathBuf::new(), message: e.to_string() })?;
     let x_all = model.input(train.0, train.1.len());
     let y_all = Tensor::from_slice(train.1);
     let mut best: Option<(f64, Vec<(String, Tensor)>)> = None;

@@ -4,6 +4,7 @@
 
 pub mod cnn;
 pub mod color;
+pub mod dataset;
 pub mod error;
 pub mod labels;
 pub mod patch;

@@ -19,6 +19,14 @@ pub struct Crop {
 }
 
 impl Crop {
+    /// The working volume above a table top spanning `x_m` × `y_m` at height `top_z_m`:
+    /// from 1 cm below the top (depth noise) to 12 cm above it (what lies on the table,
+    /// not the arms above it).
+    #[must_use]
+    pub fn above_table(x_m: [f64; 2], y_m: [f64; 2], top_z_m: f64) -> Self {
+        Self { min: [x_m[0], y_m[0], top_z_m - 0.01], max: [x_m[1], y_m[1], top_z_m + 0.12] }
+    }
+
     fn contains(&self, p: &[f64; 3]) -> bool {
         (0..3).all(|k| p[k] >= self.min[k] && p[k] <= self.max[k])
     }

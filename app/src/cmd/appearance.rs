@@ -4,6 +4,8 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
+use lfd_appearance::cnn::{PatchNet, TrainParams};
+use lfd_appearance::dataset::{self, Manifest, PatchSet, Sample, is_validation};
 use lfd_appearance::labels::rope_class;
 use lfd_appearance::{Crop, Image, PixelPoints, Preprocess, RopeClass, patches};
 use lfd_robot::pr2::Pr2;
@@ -13,7 +15,6 @@ use lfd_robot::sim::{Table, WorldConfig};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
-use serde_json::json;
 
 use crate::cli_error::UsageError;
 
@@ -28,9 +29,59 @@ pub struct Args {
 #[derive(Debug, clap::Subcommand)]
 pub enum AppearanceCommand {
     /// Generate scenes in simulation and write the 64x64 patch of every preprocessed point
-    /// with its class from ground truth: DIR/patches.bin (u8 RGB, 12,288 bytes a patch) and
+    /// with its class from ground truth (points in the margin between two classes are
+    /// left out): DIR/patches.bin (u8 RGB, 12,288 bytes a patch) and
     /// DIR/dataset.json (classes, and per patch its scene seed, step, class, pixel).
     Dataset(DatasetArgs),
+    /// Train the patch CNN on a dataset (every fifth scene held out for validation) and
+    /// keep the epoch with the best validation accuracy.
+    Train(TrainArgs),
+    /// Accuracy, per-class precision and recall, and the confusion matrix of a model on the
+    /// held-out scenes of a dataset (or all of it with --all).
+    Eval(EvalArgs),
+}
+
+/// Arguments of `lfd appearance train`.
+#[derive(Debug, clap::Args)]
+pub struct TrainArgs {
+    /// A dataset directory from `lfd appearance dataset`.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// The model to write (safetensors; the sidecar goes to MODEL.json).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Passes over the training patches.
+    #[arg(long, default_value_t = 15)]
+    pub epochs: usize,
+    /// Patches per optimisation step.
+    #[arg(long, default_value_t = 128)]
+    pub batch: usize,
+    /// Adam learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    pub learning_rate: f64,
+    /// Seed of initialisation and shuffling.
+    #[arg(long, default_value_t = 0)]
+    pub seed: i64,
+    /// cpu (training on a GPU needs a CUDA build of lfd).
+    #[arg(long, default_value = "cpu")]
+    pub device: String,
+}
+
+/// Arguments of `lfd appearance eval`.
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// The model.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// A dataset directory.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Evaluate on every scene, not only the held-out ones.
+    #[arg(long)]
+    pub all: bool,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `lfd appearance dataset`.
@@ -61,23 +112,9 @@ pub struct DatasetArgs {
 pub fn run(args: &Args) -> Result<()> {
     match &args.command {
         AppearanceCommand::Dataset(a) => dataset(a),
+        AppearanceCommand::Train(a) => train(a),
+        AppearanceCommand::Eval(a) => eval(a),
     }
-}
-
-/// The part of the table where scenes are: above its top, below the arms at rest.
-fn workspace(table: &Table) -> Crop {
-    Crop {
-        min: [table.x_m[0], table.y_m[0], table.top_z_m - 0.01],
-        max: [table.x_m[1], table.y_m[1], table.top_z_m + 0.12],
-    }
-}
-
-/// One labelled patch.
-struct Sample {
-    seed: u64,
-    step: u32,
-    class: RopeClass,
-    pixel: [u32; 2],
 }
 
 fn dataset(args: &DatasetArgs) -> Result<()> {
@@ -117,17 +154,17 @@ fn dataset(args: &DatasetArgs) -> Result<()> {
     if tty {
         eprintln!();
     }
-    let counts: Vec<usize> = RopeClass::ALL.iter().map(|c| samples.iter().filter(|s| s.class == *c).count()).collect();
-    let manifest = json!({
-        "format": "lfd-patches",
-        "version": 1,
-        "task": "rope",
-        "patch": lfd_appearance::PATCH,
-        "classes": RopeClass::ALL.map(RopeClass::name),
-        "class_counts": counts,
-        "scenes": { "first_seed": args.seed, "count": args.scenes },
-        "samples": samples.iter().map(|s| json!({ "seed": s.seed, "step": s.step, "class": s.class as usize, "pixel": s.pixel })).collect::<Vec<_>>(),
-    });
+    let counts: Vec<usize> =
+        (0..RopeClass::ALL.len()).map(|c| samples.iter().filter(|s| s.class == c).count()).collect();
+    let manifest = Manifest {
+        format: dataset::FORMAT.into(),
+        version: 1,
+        task: "rope".into(),
+        patch: lfd_appearance::PATCH,
+        classes: RopeClass::ALL.iter().map(|c| c.name().to_owned()).collect(),
+        class_counts: counts.clone(),
+        samples,
+    };
     let parent = args.out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
     let partial = parent.join(format!(
         ".{}.partial-{}",
@@ -152,7 +189,7 @@ fn dataset(args: &DatasetArgs) -> Result<()> {
     let summary: Vec<String> = RopeClass::ALL.iter().zip(&counts).map(|(c, n)| format!("{n} {}", c.name())).collect();
     println!(
         "{} patches from {} scenes ({}) written to {}",
-        samples.len(),
+        counts.iter().sum::<usize>(),
         args.scenes,
         summary.join(", "),
         args.out.display()
@@ -168,9 +205,15 @@ fn label_scene(scene: &Scene, table: &Table, background_ratio: f64, seed: u64) -
     let positions: Vec<[f64; 3]> = c.cloud.points.iter().map(|p| [p.x, p.y, p.z]).collect();
     let cloud = PixelPoints { positions: &positions, rgb: &c.cloud.rgb, pixels: &c.cloud.pixels };
     let k = &scene.frame.intrinsics;
-    let kept = Preprocess { crop: Some(workspace(table)), ..Preprocess::default() }.run(cloud, k.width, k.height)?;
-    let everything = Preprocess { crop: Some(workspace(table)), background: Vec::new(), ..Preprocess::default() }
-        .run(cloud, k.width, k.height)?;
+    let kept =
+        Preprocess { crop: Some(Crop::above_table(table.x_m, table.y_m, table.top_z_m)), ..Preprocess::default() }
+            .run(cloud, k.width, k.height)?;
+    let everything = Preprocess {
+        crop: Some(Crop::above_table(table.x_m, table.y_m, table.top_z_m)),
+        background: Vec::new(),
+        ..Preprocess::default()
+    }
+    .run(cloud, k.width, k.height)?;
     let crossings: Vec<[f64; 2]> =
         truth.configuration.crossings.iter().map(|x| [x.position[0], x.position[1]]).collect();
     let length = truth.arc_length_m.last().copied().unwrap_or(0.0);
@@ -183,7 +226,7 @@ fn label_scene(scene: &Scene, table: &Table, background_ratio: f64, seed: u64) -
         .iter()
         .zip(&kept.points)
         .zip(&kept.pixels)
-        .map(|((&r, &p), &px)| (px, class_of(r, p)))
+        .filter_map(|((&r, &p), &px)| class_of(r, p).map(|class| (px, class)))
         .collect();
     let rope = chosen.iter().filter(|(_, cl)| *cl != RopeClass::Background).count();
     let mut removed: Vec<([u32; 2], RopeClass)> = everything
@@ -191,7 +234,7 @@ fn label_scene(scene: &Scene, table: &Table, background_ratio: f64, seed: u64) -
         .iter()
         .zip(&everything.points)
         .zip(&everything.pixels)
-        .map(|((&r, &p), &px)| (px, class_of(r, p)))
+        .filter_map(|((&r, &p), &px)| class_of(r, p).map(|class| (px, class)))
         .filter(|(px, cl)| *cl == RopeClass::Background && !kept.pixels.contains(px))
         .collect();
     removed.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
@@ -200,6 +243,99 @@ fn label_scene(scene: &Scene, table: &Table, background_ratio: f64, seed: u64) -
     let image = Image::new(k.width, k.height, &scene.frame.rgb)?;
     let pixels: Vec<[u32; 2]> = chosen.iter().map(|(px, _)| *px).collect();
     let bytes = patches(&image, &pixels)?;
-    let samples = chosen.into_iter().map(|(pixel, class)| Sample { seed, step: scene.step, class, pixel }).collect();
+    let samples = chosen
+        .into_iter()
+        .map(|(pixel, class)| Sample { seed, step: scene.step, class: class as usize, pixel })
+        .collect();
     Ok((samples, bytes))
+}
+
+fn train(args: &TrainArgs) -> Result<()> {
+    if args.device != "cpu" {
+        return Err(UsageError(format!("--device {}: this build of lfd trains on the cpu", args.device)).into());
+    }
+    if args.epochs == 0 || args.batch == 0 || !(args.learning_rate > 0.0 && args.learning_rate.is_finite()) {
+        return Err(UsageError("--epochs, --batch and --learning-rate must be positive".into()).into());
+    }
+    let data = PatchSet::load(&args.data)?;
+    let (train_x, train_y) = data.select(|s| !is_validation(s.seed));
+    let (valid_x, valid_y) = data.select(|s| is_validation(s.seed));
+    if train_y.is_empty() || valid_y.is_empty() {
+        bail!(
+            "{}: training needs scenes on both sides of the split (every fifth seed is held out); use 5 or more scenes",
+            args.data.display()
+        );
+    }
+    let (mean, std) = lfd_appearance::cnn::channel_stats(&train_x);
+    let mut model = PatchNet::new(data.manifest.classes.clone(), mean, std, args.seed);
+    let params =
+        TrainParams { epochs: args.epochs, batch: args.batch, learning_rate: args.learning_rate, seed: args.seed };
+    let started = std::time::Instant::now();
+    let history =
+        lfd_appearance::cnn::train(&mut model, (&train_x, &train_y), (&valid_x, &valid_y), &params, |epoch, e| {
+            eprintln!(
+                "epoch {:>3}/{}: loss {:.4}, validation accuracy {:.4}",
+                epoch + 1,
+                args.epochs,
+                e.loss,
+                e.accuracy
+            );
+        })?;
+    let seconds = started.elapsed().as_secs_f64();
+    let best = history.iter().map(|e| e.accuracy).fold(0.0, f64::max);
+    model.info.training = serde_json::json!({
+        "data": args.data, "train_patches": train_y.len(), "validation_patches": valid_y.len(),
+        "validation": "scenes whose seed is 4 mod 5", "params": params, "history": history,
+        "best_validation_accuracy": best, "seconds": seconds, "parameters": model.parameter_count(),
+    });
+    if let Some(dir) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    model.save(&args.out)?;
+    println!(
+        "trained on {} patches in {seconds:.0} s: best validation accuracy {best:.4}; model written to {}",
+        train_y.len(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn eval(args: &EvalArgs) -> Result<()> {
+    let model = PatchNet::load(&args.model)?;
+    let data = PatchSet::load(&args.data)?;
+    if model.info.classes != data.manifest.classes {
+        bail!(
+            "{}: the model's classes {:?} are not the dataset's {:?}",
+            args.model.display(),
+            model.info.classes,
+            data.manifest.classes
+        );
+    }
+    let (x, y) = data.select(|s| args.all || is_validation(s.seed));
+    let k = model.info.classes.len();
+    let p = model.probabilities(&x, y.len())?;
+    let mut confusion = vec![vec![0usize; k]; k];
+    for (i, &truth) in y.iter().enumerate() {
+        confusion[truth as usize][lfd_appearance::cnn::argmax(&p[i * k..(i + 1) * k])] += 1;
+    }
+    let right: usize = (0..k).map(|c| confusion[c][c]).sum();
+    let accuracy = right as f64 / y.len().max(1) as f64;
+    let precision: Vec<f64> =
+        (0..k).map(|c| confusion[c][c] as f64 / (0..k).map(|t| confusion[t][c]).sum::<usize>().max(1) as f64).collect();
+    let recall: Vec<f64> =
+        (0..k).map(|c| confusion[c][c] as f64 / confusion[c].iter().sum::<usize>().max(1) as f64).collect();
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({ "patches": y.len(), "accuracy": accuracy, "classes": model.info.classes, "precision": precision, "recall": recall, "confusion": confusion })
+        );
+        return Ok(());
+    }
+    println!("{} patches: accuracy {accuracy:.4}", y.len());
+    println!("{:<12} {:>9} {:>9}   confusion (rows: truth, columns: predicted)", "class", "precision", "recall");
+    for c in 0..k {
+        let row: Vec<String> = confusion[c].iter().map(|n| format!("{n:>6}")).collect();
+        println!("{:<12} {:>9.4} {:>9.4}   {}", model.info.classes[c], precision[c], recall[c], row.join(""));
+    }
+    Ok(())
 }

@@ -26,6 +26,8 @@ pub enum What {
     Robot(super::bench_robot::RobotArgs),
     /// Demo library: how long recording blocks its caller, and listing 1,000 demos.
     Demos(super::bench_demos::DemosArgs),
+    /// Appearance: patch CNN inference rate.
+    Appearance(super::bench_appearance::AppearanceArgs),
 }
 
 /// Arguments of `lfd bench registration`.
@@ -51,6 +53,7 @@ pub fn run(args: &Args) -> Result<()> {
         What::Registration(a) => registration(a),
         What::Robot(a) => super::bench_robot::run(a),
         What::Demos(a) => super::bench_demos::run(a),
+        What::Appearance(a) => super::bench_appearance::run(a),
     }
 }
 

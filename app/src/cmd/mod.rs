@@ -2,11 +2,13 @@
 
 pub mod appearance;
 pub mod bench;
+pub mod bench_appearance;
 pub mod bench_demos;
 pub mod bench_robot;
 pub mod demo;
 pub mod demos;
 pub mod fit;
+pub mod label;
 pub mod rank;
 pub mod register;
 pub mod scene;
