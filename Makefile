@@ -40,10 +40,13 @@ reference: setup
 	$(PY) python/reference/tps_reference.py selftest
 	scripts/check-fixtures.sh $(PY)
 
-## bench: criterion benchmarks, `lfd bench registration`, and the NumPy reference timing
+## bench: criterion benchmarks, `lfd bench` (registration, robot, demos, appearance), the NumPy reference timing
 bench: build
 	$(CARGO) bench -p lfd-registration --bench registration
 	"$(CARGO_TARGET_DIR)/release/lfd" bench registration
+	"$(CARGO_TARGET_DIR)/release/lfd" bench robot
+	"$(CARGO_TARGET_DIR)/release/lfd" bench demos
+	"$(CARGO_TARGET_DIR)/release/lfd" bench appearance
 	$(PY) python/reference/tps_reference.py bench --points 60 150
 
 ## demo: the main job on the built-in default

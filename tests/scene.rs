@@ -332,3 +332,41 @@ fn train_eval_and_label_with_the_patch_cnn() {
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o).1.contains("absent.safetensors"), "{}", text(&o).1);
 }
+
+#[test]
+fn the_shipped_rope_model_labels_fresh_scenes() {
+    // Seeds far from the ones it was trained on (20000-20599).
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("fresh");
+    assert!(
+        lfd(&[
+            "appearance",
+            "dataset",
+            "--task",
+            "rope",
+            "--scenes",
+            "10",
+            "--seed",
+            "7000000",
+            "--out",
+            data.to_str().unwrap()
+        ])
+        .status
+        .success()
+    );
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../appearance/models/rope.safetensors");
+    let o = lfd(&[
+        "appearance",
+        "eval",
+        "--model",
+        model.to_str().unwrap(),
+        "--data",
+        data.to_str().unwrap(),
+        "--all",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let eval: Value = serde_json::from_str(&text(&o).0).unwrap();
+    let accuracy = eval["accuracy"].as_f64().unwrap();
+    assert!(accuracy >= 0.98, "the shipped model reaches {accuracy} on fresh scenes: {eval}");
+}
