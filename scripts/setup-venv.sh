@@ -31,8 +31,9 @@ if [ ! -f "$venv/.complete" ]; then
     touch "$venv/.complete"
 fi
 # libtorch for tch, at a path that does not name the Python version (.cargo/config.toml).
-torch_dir=$("$venv/bin/python" -c 'import os, torch; print(os.path.dirname(torch.__file__))' 2>/dev/null)
-[ -n "$torch_dir" ] && ln -sfn "$torch_dir" "$venv/libtorch"
+torch_dir=$("$venv/bin/python" -c 'import os, torch; print(os.path.dirname(torch.__file__))') ||
+    { echo "setup: torch does not import in $venv; remove that directory and run make setup again" >&2; exit 1; }
+ln -sfn "$torch_dir" "$venv/libtorch"
 flock -u 9
 
 if [ -L "$root/.venv" ] || [ ! -e "$root/.venv" ]; then

@@ -112,7 +112,7 @@ fn list_show_export_rm_and_check_a_library() {
 }
 
 #[test]
-fn recover_turns_an_unfinished_recording_into_a_demo() {
+fn recover_never_overwrites_a_finished_demo() {
     let dir = tempfile::tempdir().unwrap();
     let library = Library::new(dir.path());
     record(&library, "done", "rope-overhand", 4);

@@ -307,10 +307,14 @@ fn train_eval_and_label_with_the_patch_cnn() {
     let (n, names) = ply_header(&labelled);
     assert!(n > 20 && n < 1000, "{n} points after preprocessing");
     assert!(names.iter().any(|p| p == "prob_3") && !names.iter().any(|p| p == "prob_4"));
-    // A model for other classes, and a cloud without pixels, are refused.
+    // A cloud without the pixel of each point is refused, naming what is missing.
+    let bare = dir.path().join("bare.ply");
+    let header = "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n";
+    let colour = "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n0.6 0 0.71 200 180 120\n";
+    std::fs::write(&bare, format!("{header}{colour}")).unwrap();
     let o = lfd(&[
         "label",
-        &s("scene.json"),
+        bare.to_str().unwrap(),
         "--image",
         &s("image.png"),
         "--camera",
@@ -321,6 +325,7 @@ fn train_eval_and_label_with_the_patch_cnn() {
         labelled.to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("bare.ply") && text(&o).1.contains("`u`"), "{}", text(&o).1);
     let o = lfd(&[
         "appearance",
         "eval",

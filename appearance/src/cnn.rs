@@ -162,9 +162,26 @@ impl PatchNet {
     /// [`AppearanceError::Model`] when a file cannot be written.
     pub fn save(&self, path: &Path) -> Result<(), AppearanceError> {
         let model_error = |e: String| AppearanceError::Model { path: path.to_path_buf(), message: e };
-        self.vs.save(path).map_err(|e| model_error(e.to_string()))?;
-        let sidecar = serde_json::to_vec_pretty(&self.info).map_err(|e| model_error(e.to_string()))?;
-        std::fs::write(sidecar_path(path), sidecar).map_err(|e| model_error(format!("writing the sidecar: {e}")))
+        // Both files go to temporary names first and are renamed, the sidecar last, so a
+        // failure never leaves weights with another model's sidecar.
+        let temporary = |p: &Path| {
+            let mut name = p.as_os_str().to_os_string();
+            name.push(format!(".{}.partial.safetensors", std::process::id()));
+            PathBuf::from(name)
+        };
+        let (weights, sidecar) = (temporary(path), temporary(&sidecar_path(path)));
+        let result = (|| {
+            self.vs.save(&weights).map_err(|e| model_error(e.to_string()))?;
+            let text = serde_json::to_vec_pretty(&self.info).map_err(|e| model_error(e.to_string()))?;
+            std::fs::write(&sidecar, text).map_err(|e| model_error(format!("writing the sidecar: {e}")))?;
+            std::fs::rename(&weights, path).map_err(|e| model_error(format!("renaming the weights: {e}")))?;
+            std::fs::rename(&sidecar, sidecar_path(path)).map_err(|e| model_error(format!("renaming the sidecar: {e}")))
+        })();
+        if result.is_err() {
+            let _ = std::fs::remove_file(&weights);
+            let _ = std::fs::remove_file(&sidecar);
+        }
+        result
     }
 
     /// Loads a model saved by [`PatchNet::save`].

@@ -305,19 +305,19 @@ pub(crate) fn decode_camera(calibration: &[u8], transform: &[u8]) -> DecodeResul
 /// An image of the expected size and encoding from `/scene/image` or `/scene/depth`.
 pub(crate) fn decode_image(data: &[u8], topic: &str, encoding: &str, camera: &Camera) -> DecodeResult<Vec<u8>> {
     let image: RawImage = decode(data, topic)?;
-    let bytes_per_pixel = if encoding == "rgb8" { 3 } else { 4 };
+    let bytes_per_pixel: u64 = if encoding == "rgb8" { 3 } else { 4 };
     if image.encoding != encoding
         || image.width != camera.width
         || image.height != camera.height
-        || image.step != bytes_per_pixel * image.width
+        || u64::from(image.step) != bytes_per_pixel * u64::from(image.width)
     {
         return Err(format!(
             "{topic}: a {}x{} {encoding} image expected, found {}x{} {} with step {}",
             camera.width, camera.height, image.width, image.height, image.encoding, image.step
         ));
     }
-    let expected = (bytes_per_pixel * image.width) as usize * image.height as usize;
-    if image.data.len() != expected {
+    let expected = bytes_per_pixel * u64::from(image.width) * u64::from(image.height);
+    if image.data.len() as u64 != expected {
         return Err(format!("{topic}: field data has {} bytes, {expected} expected", image.data.len()));
     }
     Ok(image.data.to_vec())

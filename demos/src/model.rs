@@ -205,7 +205,7 @@ impl Demo {
         self.scene.validate()?;
         let mut seen = Vec::new();
         for (a, arm) in self.arms.iter().enumerate() {
-            arm.validate(&format!("arms[{a}]"))?;
+            arm.validate(&format!("arms.{}", arm.arm))?;
             if seen.contains(&arm.arm) {
                 return Err(DemoError::field(&format!("arms[{a}].arm"), format!("`{}` appears twice", arm.arm)));
             }
@@ -216,7 +216,7 @@ impl Demo {
 }
 
 impl DemoInfo {
-    /// Checks the id, task and step (they name files) and the notes.
+    /// Checks the id, task and step (they name files).
     ///
     /// # Errors
     /// [`DemoError::Field`] for a name a file could not carry.
@@ -327,33 +327,41 @@ impl ArmTrajectory {
         check_name(&format!("{field}.arm"), &self.arm)?;
         let mut last = None;
         for (i, s) in self.samples.iter().enumerate() {
-            let at = format!("{field}.samples[{i}]");
-            if last.is_some_and(|t| s.time_ns <= t) {
-                return Err(DemoError::field(
-                    &format!("{at}.time_ns"),
-                    format!("{}: after the previous sample ({}) expected", s.time_ns, last.unwrap_or(0)),
-                ));
-            }
+            s.validate(&format!("{field}.samples[{i}]"), last, self.joint_names.len())?;
             last = Some(s.time_ns);
-            s.world_from_tool.check(&format!("{at}.world_from_tool"))?;
-            if !s.gripper_m.is_finite() || s.gripper_m < 0.0 {
-                return Err(DemoError::field(
-                    &format!("{at}.gripper_m"),
-                    format!("{}: a finite non-negative opening expected", s.gripper_m),
-                ));
-            }
-            if s.joints.len() != self.joint_names.len() {
-                return Err(DemoError::field(
-                    &format!("{at}.joints"),
-                    format!("{} values for {} joint names", s.joints.len(), self.joint_names.len()),
-                ));
-            }
-            if let Some(j) = s.joints.iter().position(|v| !v.is_finite()) {
-                return Err(DemoError::field(
-                    &format!("{at}.joints[{j}]"),
-                    format!("{}: finite expected", s.joints[j]),
-                ));
-            }
+        }
+        Ok(())
+    }
+}
+
+impl ArmSample {
+    /// Checks one sample (`field` names it in errors): after `previous_ns`, a finite unit
+    /// pose, a finite non-negative opening, `joints` finite joint values.
+    pub(crate) fn validate(&self, field: &str, previous_ns: Option<u64>, joints: usize) -> Result<(), DemoError> {
+        if let Some(t) = previous_ns.filter(|&t| self.time_ns <= t) {
+            return Err(DemoError::field(
+                &format!("{field}.time_ns"),
+                format!("{}: after the previous sample ({t}) expected", self.time_ns),
+            ));
+        }
+        self.world_from_tool.check(&format!("{field}.world_from_tool"))?;
+        if !self.gripper_m.is_finite() || self.gripper_m < 0.0 {
+            return Err(DemoError::field(
+                &format!("{field}.gripper_m"),
+                format!("{}: a finite non-negative opening expected", self.gripper_m),
+            ));
+        }
+        if self.joints.len() != joints {
+            return Err(DemoError::field(
+                &format!("{field}.joints"),
+                format!("{} values for {joints} joint names", self.joints.len()),
+            ));
+        }
+        if let Some(j) = self.joints.iter().position(|v| !v.is_finite()) {
+            return Err(DemoError::field(
+                &format!("{field}.joints[{j}]"),
+                format!("{}: finite expected", self.joints[j]),
+            ));
         }
         Ok(())
     }

@@ -346,6 +346,16 @@ pub fn recover(partial: &Path) -> Result<Recovered, DemoError> {
         .open(partial)
         .map_err(DemoError::io(partial, "opening the recording"))?;
     file.try_lock().map_err(|_| DemoError::Busy { path: partial.to_path_buf() })?;
+    // A writer that stopped between linking the finished demo and removing the partial
+    // name left two names for one file: the demo is whole, only the name goes.
+    let name = partial.to_string_lossy();
+    let finished = PathBuf::from(name.strip_suffix(crate::write::PARTIAL_SUFFIX).unwrap_or(&name));
+    if same_file(partial, &finished) {
+        let demo = read_demo(&finished)?;
+        drop(file);
+        std::fs::remove_file(partial).map_err(DemoError::io(partial, "removing the partial name"))?;
+        return Ok(Recovered { path: finished, samples: demo.arms.iter().map(|a| a.samples.len()).sum() });
+    }
     let bytes = std::fs::read(partial).map_err(DemoError::io(partial, "reading the recording"))?;
     let demo = read_partial_bytes(&bytes, partial)?;
     // The demo is named by its own id, beside the recording.
@@ -374,4 +384,13 @@ pub fn recover(partial: &Path) -> Result<Recovered, DemoError> {
     std::fs::remove_file(partial).map_err(DemoError::io(partial, "removing the recovered recording"))?;
     crate::write::sync_dir(&path)?;
     Ok(Recovered { path: rewritten, samples })
+}
+
+/// Whether two paths name the same file (one inode: a hard link).
+fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
 }

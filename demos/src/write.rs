@@ -47,7 +47,14 @@ pub struct DemoWriter {
     worker: Option<JoinHandle<Result<Option<File>, DemoError>>>,
     partial: PathBuf,
     path: PathBuf,
-    arms: Vec<(ArmSpec, Option<u64>)>,
+    arms: Vec<ArmState>,
+}
+
+/// What the writer knows of an arm's samples so far.
+struct ArmState {
+    spec: ArmSpec,
+    last_ns: Option<u64>,
+    samples: usize,
 }
 
 impl DemoWriter {
@@ -114,14 +121,8 @@ impl DemoWriter {
             worker: Some(worker),
             partial,
             path: path.to_path_buf(),
-            arms: arms.iter().map(|a| (a.clone(), None)).collect(),
+            arms: arms.iter().map(|a| ArmState { spec: a.clone(), last_ns: None, samples: 0 }).collect(),
         })
-    }
-
-    /// Where the demo will be once finished.
-    #[must_use]
-    pub fn path(&self) -> &Path {
-        &self.path
     }
 
     /// Where it is while being recorded.
@@ -139,15 +140,12 @@ impl DemoWriter {
     /// arm's; [`DemoError::Io`] when the writer's thread has failed.
     pub fn push(&mut self, arm: &str, sample: ArmSample) -> Result<(), DemoError> {
         let index =
-            self.arms.iter().position(|(a, _)| a.arm == arm).ok_or_else(|| {
+            self.arms.iter().position(|a| a.spec.arm == arm).ok_or_else(|| {
                 DemoError::field("arm", format!("`{arm}` was not declared when the recording started"))
             })?;
-        let (spec, last) = &self.arms[index];
-        let probe =
-            ArmTrajectory { arm: spec.arm.clone(), joint_names: spec.joint_names.clone(), samples: vec![sample] };
-        probe.validate_sample(*last)?;
-        let sample = probe.samples.into_iter().next().ok_or_else(|| DemoError::field("sample", "missing"))?;
-        self.arms[index].1 = Some(sample.time_ns);
+        let a = &mut self.arms[index];
+        sample.validate(&format!("arms.{arm}.samples[{}]", a.samples), a.last_ns, a.spec.joint_names.len())?;
+        (a.last_ns, a.samples) = (Some(sample.time_ns), a.samples + 1);
         self.send(Command::Sample(index, sample))
     }
 
@@ -220,19 +218,6 @@ impl Drop for DemoWriter {
         if let Some(worker) = self.worker.take() {
             let _ = worker.join();
         }
-    }
-}
-
-impl ArmTrajectory {
-    /// Checks one new sample against the previous sample's time.
-    fn validate_sample(&self, last_ns: Option<u64>) -> Result<(), DemoError> {
-        let mut with_previous = self.clone();
-        if let Some(t) = last_ns {
-            let mut previous = with_previous.samples[0].clone();
-            previous.time_ns = t;
-            with_previous.samples.insert(0, previous);
-        }
-        with_previous.validate(&format!("arms.{}", self.arm))
     }
 }
 
@@ -344,7 +329,9 @@ fn work(
     let mut last_flush = Instant::now();
     let mut dirty = false;
     loop {
-        let command = match commands.recv_timeout(FLUSH_EVERY) {
+        // Wake when the oldest unflushed sample is due, not a full period later.
+        let wait = if dirty { FLUSH_EVERY.saturating_sub(last_flush.elapsed()) } else { FLUSH_EVERY };
+        let command = match commands.recv_timeout(wait) {
             Ok(c) => Some(c),
             Err(mpsc::RecvTimeoutError::Timeout) => None,
             Err(mpsc::RecvTimeoutError::Disconnected) => {

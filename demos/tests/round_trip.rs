@@ -294,7 +294,7 @@ fn bad_values_in_a_well_formed_file_are_refused_at_read() {
     nan_pose.encode(&mut data).unwrap();
     with_message(&good, &bad, "/left/tool", &data);
     let err = read_demo(&bad).unwrap_err();
-    assert!(err.to_string().contains("arms[0].samples[0].world_from_tool"), "{err}");
+    assert!(err.to_string().contains("arms.left.samples[0].world_from_tool"), "{err}");
     with_message(
         &good,
         &bad.with_file_name("demo-8b.mcap"),
@@ -306,4 +306,18 @@ fn bad_values_in_a_well_formed_file_are_refused_at_read() {
     with_message(&good, &bad.with_file_name("demo-8c.mcap"), "/scene/image", b"\x08\x01");
     let err = read_demo(&bad.with_file_name("demo-8c.mcap")).unwrap_err();
     assert!(err.to_string().contains("/scene/image"), "{err}");
+}
+
+#[test]
+fn a_writer_stopped_between_link_and_unlink_recovers_by_dropping_the_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = common::demo(9, 8, 6, 10, 0, 5);
+    let path = common::write(&dir.path().join("demo-9.mcap"), &demo).unwrap();
+    let before = std::fs::read(&path).unwrap();
+    let partial = dir.path().join("demo-9.mcap.partial");
+    std::fs::hard_link(&path, &partial).unwrap();
+    let recovered = recover(&partial).unwrap();
+    assert_eq!((recovered.path.as_path(), recovered.samples), (path.as_path(), 10));
+    assert!(!partial.exists());
+    assert_eq!(std::fs::read(&path).unwrap(), before);
 }

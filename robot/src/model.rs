@@ -175,6 +175,14 @@ impl RobotModel {
         let mut path = Vec::new();
         let mut link = tip;
         while link != base {
+            // A chain visits each joint once at most; more means the joints form a loop.
+            if path.len() > self.urdf.joints.len() {
+                return Err(RobotError::NotAChain {
+                    path: self.path.clone(),
+                    base: base.to_owned(),
+                    tip: tip.to_owned(),
+                });
+            }
             let Some(joint) = self.urdf.joints.iter().find(|j| j.child.link == link) else {
                 return Err(RobotError::NotAChain {
                     path: self.path.clone(),

@@ -37,15 +37,6 @@ impl Arm {
         }
     }
 
-    /// The other arm.
-    #[must_use]
-    pub fn other(self) -> Arm {
-        match self {
-            Arm::Left => Arm::Right,
-            Arm::Right => Arm::Left,
-        }
-    }
-
     /// Index into per-arm arrays (left 0, right 1).
     #[must_use]
     pub fn index(self) -> usize {
@@ -137,6 +128,9 @@ pub fn pointing_down() -> UnitQuaternion<f64> {
     UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2)
 }
 
+/// Movable joints of a PR2 arm, shoulder pan to wrist roll.
+pub const ARM_JOINTS: usize = 7;
+
 /// The PR2 model lfd uses: the description and the chains cut from it.
 #[derive(Debug, Clone)]
 pub struct Pr2 {
@@ -184,6 +178,23 @@ impl Pr2 {
         ];
         let camera = CAMERA_FRAMES.iter().find(|f| model.has_link(f)).copied().unwrap_or(CAMERA_FRAMES[0]);
         let head = model.chain("torso_lift_link", camera)?;
+        for (arm, chain) in Arm::BOTH.iter().zip(&arms) {
+            if chain.dof() != ARM_JOINTS {
+                return Err(RobotError::Urdf {
+                    path: model.path.clone(),
+                    message: format!(
+                        "the {arm} arm has {} movable joints to its tool frame; a PR2 arm has {ARM_JOINTS}",
+                        chain.dof()
+                    ),
+                });
+            }
+        }
+        if torso.dof() != 1 || head.dof() != 2 {
+            return Err(RobotError::Urdf {
+                path: model.path.clone(),
+                message: format!("{} torso and {} head joints; a PR2 has 1 and 2 (pan, tilt)", torso.dof(), head.dof()),
+            });
+        }
         Ok(Self { model, torso, arms, head })
     }
 

@@ -91,7 +91,7 @@ pub fn move_arm(sim: &mut impl Simulator, arm: Arm, target: &[f64], params: &Mot
     let steps = (duration / dt).ceil() as usize;
     let t0 = sim.time_secs();
     for k in 1..=steps {
-        let s = 0.5 - 0.5 * (std::f64::consts::PI * k as f64 / steps as f64).cos();
+        let s = smooth_fraction(k, steps);
         let q: Vec<f64> = start.iter().zip(target).map(|(a, b)| a + s * (b - a)).collect();
         sim.command_arm(arm, &q)?;
         sim.step(1)?;
@@ -105,6 +105,13 @@ pub fn move_arm(sim: &mut impl Simulator, arm: Arm, target: &[f64], params: &Mot
         sim.step(1)?;
     }
     Ok(sim.time_secs() - t0)
+}
+
+/// How far along a smooth (cosine) motion of `steps` steps the `k`-th step is: 0 at the
+/// start, 1 at the end, with zero speed at both.
+#[must_use]
+pub fn smooth_fraction(k: usize, steps: usize) -> f64 {
+    0.5 - 0.5 * (std::f64::consts::PI * k as f64 / steps.max(1) as f64).cos()
 }
 
 /// Solves IK for `world_from_tool` seeded from the arm's current joints and moves there.

@@ -14,6 +14,7 @@ struct Kinematic {
     q: [Vec<f64>; 2],
     target: [Vec<f64>; 2],
     steps: usize,
+    /// The largest step any command asked of a joint, as a fraction of its speed limit.
     fastest_rad_per_s: f64,
 }
 
@@ -43,9 +44,10 @@ impl Simulator for Kinematic {
                 let chain = self.pr2.arm(arm);
                 for (k, j) in chain.joints.iter().enumerate() {
                     let max = j.velocity_limit / 240.0;
-                    let delta = (self.target[arm.index()][k] - self.q[arm.index()][k]).clamp(-max, max);
-                    self.fastest_rad_per_s = self.fastest_rad_per_s.max(delta.abs() * 240.0 / j.velocity_limit);
-                    self.q[arm.index()][k] += delta;
+                    let wanted = self.target[arm.index()][k] - self.q[arm.index()][k];
+                    // What the commands asked of the joint, before the limit holds it back.
+                    self.fastest_rad_per_s = self.fastest_rad_per_s.max(wanted.abs() / max);
+                    self.q[arm.index()][k] += wanted.clamp(-max, max);
                 }
             }
             self.steps += 1;
@@ -135,8 +137,8 @@ fn jogs_move_the_tool_by_the_asked_amount_in_either_frame() {
         jogged(&before, &Jog { translation_m: [0.1, 0.0, 0.0], rotation_rad: [0.0; 3], frame: JogFrame::Tool });
     let moved = forward.translation.vector - before.translation.vector;
     assert!((moved - before.rotation * Vector3::x() * 0.1).norm() < 1e-12);
-    // The motion never asked a joint to go faster than its velocity limit allows.
-    assert!(sim.fastest_rad_per_s <= 1.0 + 1e-9);
+    // The smooth motions never asked a joint to go faster than its velocity limit.
+    assert!(sim.fastest_rad_per_s <= 1.0 + 1e-9, "a command asked {:.2}x a joint's speed limit", sim.fastest_rad_per_s);
 }
 
 #[test]

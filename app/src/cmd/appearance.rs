@@ -135,6 +135,9 @@ fn dataset(args: &DatasetArgs) -> Result<()> {
         ))
         .into());
     }
+    if args.seed.checked_add(u64::from(args.scenes)).is_none() {
+        return Err(UsageError(format!("--seed {}: too large for {} scenes", args.seed, args.scenes)).into());
+    }
     let config = WorldConfig::default();
     let table = config.table;
     let mut sim = PyBullet::new(Pr2::builtin()?, config).context("starting the simulator")?;
@@ -165,27 +168,10 @@ fn dataset(args: &DatasetArgs) -> Result<()> {
         class_counts: counts.clone(),
         samples,
     };
-    let parent = args.out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
-    let partial = parent.join(format!(
-        ".{}.partial-{}",
-        args.out.file_name().map(|n| n.to_string_lossy()).unwrap_or_default(),
-        std::process::id()
-    ));
-    std::fs::create_dir_all(&partial).with_context(|| format!("creating {}", partial.display()))?;
-    let written = (|| -> Result<()> {
-        crate::output::write_all_atomic(&[
-            (&partial.join("patches.bin"), bytes),
-            (&partial.join("dataset.json"), serde_json::to_vec_pretty(&manifest)?),
-        ])?;
-        if args.out.exists() {
-            bail!("{} appeared while the dataset was being written", args.out.display());
-        }
-        std::fs::rename(&partial, &args.out).with_context(|| format!("moving the dataset to {}", args.out.display()))
-    })();
-    if written.is_err() {
-        let _ = std::fs::remove_dir_all(&partial);
-    }
-    written?;
+    crate::output::write_dir_atomic(
+        &args.out,
+        &[("patches.bin", bytes), ("dataset.json", serde_json::to_vec_pretty(&manifest)?)],
+    )?;
     let summary: Vec<String> = RopeClass::ALL.iter().zip(&counts).map(|(c, n)| format!("{n} {}", c.name())).collect();
     println!(
         "{} patches from {} scenes ({}) written to {}",
@@ -216,7 +202,8 @@ fn label_scene(scene: &Scene, table: &Table, background_ratio: f64, seed: u64) -
     .run(cloud, k.width, k.height)?;
     let crossings: Vec<[f64; 2]> =
         truth.configuration.crossings.iter().map(|x| [x.position[0], x.position[1]]).collect();
-    let length = truth.arc_length_m.last().copied().unwrap_or(0.0);
+    // rope_s runs along the rope's capsules at their nominal length; so does this.
+    let length = scene.rope.length_m();
     let class_of = |representative: usize, position: [f64; 3]| {
         let on_rope = c.surface[representative] == Surface::Rope;
         rope_class(on_rope.then_some(c.rope_s_m[representative]), length, position, &crossings)
@@ -256,6 +243,10 @@ fn train(args: &TrainArgs) -> Result<()> {
     }
     if args.epochs == 0 || args.batch == 0 || !(args.learning_rate > 0.0 && args.learning_rate.is_finite()) {
         return Err(UsageError("--epochs, --batch and --learning-rate must be positive".into()).into());
+    }
+    let sidecar = lfd_appearance::cnn::sidecar_path(&args.out);
+    if let Some(existing) = [&args.out, &sidecar].into_iter().find(|p| p.exists()) {
+        return Err(UsageError(format!("--out: {} exists; models are never overwritten", existing.display())).into());
     }
     let data = PatchSet::load(&args.data)?;
     let (train_x, train_y) = data.select(|s| !is_validation(s.seed));

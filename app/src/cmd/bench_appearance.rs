@@ -10,8 +10,8 @@ use lfd_appearance::cnn::PatchNet;
 #[derive(Debug, clap::Args)]
 pub struct AppearanceArgs {
     /// Patches to classify (in batches of 256).
-    #[arg(long, default_value_t = 10_240)]
-    pub patches: usize,
+    #[arg(long, default_value_t = 10_240, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub patches: u32,
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
@@ -25,12 +25,14 @@ pub struct AppearanceArgs {
 pub fn run(args: &AppearanceArgs) -> Result<()> {
     let classes: Vec<String> = ["endpoint", "crossing", "regular", "background"].map(String::from).into();
     let model = PatchNet::new(classes, [0.5; 3], [0.25; 3], 0);
-    let bytes: Vec<u8> = (0..args.patches * PATCH * PATCH * 3).map(|i| (i * 31 % 251) as u8).collect();
-    model.probabilities(&bytes[..256.min(args.patches) * PATCH * PATCH * 3], 256.min(args.patches))?;
+    let patches = args.patches as usize;
+    let bytes: Vec<u8> = (0..patches * PATCH * PATCH * 3).map(|i| (i * 31 % 251) as u8).collect();
+    let warm = 256.min(patches);
+    model.probabilities(&bytes[..warm * PATCH * PATCH * 3], warm)?;
     let t = Instant::now();
-    model.probabilities(&bytes, args.patches)?;
+    model.probabilities(&bytes, patches)?;
     let seconds = t.elapsed().as_secs_f64();
-    let rate = args.patches as f64 / seconds;
+    let rate = f64::from(args.patches) / seconds;
     let threads = tch::get_num_threads();
     if args.json {
         println!(

@@ -34,6 +34,11 @@ pub struct RobotArgs {
 /// # Errors
 /// When the simulator cannot start.
 pub fn run(args: &RobotArgs) -> Result<()> {
+    if !(args.sim_secs > 0.0 && args.sim_secs <= 3600.0) {
+        return Err(
+            crate::cli_error::UsageError(format!("--sim-secs {}: 0 to 3600 seconds expected", args.sim_secs)).into()
+        );
+    }
     let pr2 = Pr2::builtin()?;
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let params = IkParams::default();

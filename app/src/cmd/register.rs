@@ -52,7 +52,9 @@ pub fn run(args: &Args) -> Result<()> {
         outputs.push((path, WarpFile::from_registration(&reg).to_bytes()?));
     }
     if let Some(path) = &args.warped {
-        let warped = PointCloud { points: reg.forward.eval_many(&source.file.points), ..source.file.clone() };
+        // Per-point extras (pixels, ground truth) do not follow the warp: they are dropped.
+        let warped =
+            PointCloud { points: reg.forward.eval_many(&source.file.points), extra: Vec::new(), ..source.file.clone() };
         outputs.push((path, ply::encode(&warped).with_context(|| format!("warped cloud {}", path.display()))?));
     }
     write_all_atomic(&outputs)?;

@@ -111,30 +111,15 @@ fn run_generate(args: &GenerateArgs) -> Result<()> {
 /// Writes the scene into a fresh sibling directory and renames it into place, so that
 /// `dir` either does not exist or holds the whole scene.
 fn write_scene(dir: &Path, scene: &Scene, time_step_secs: f64) -> Result<()> {
-    let name = dir.file_name().map_or_else(|| "scene".into(), |n| n.to_string_lossy().into_owned());
-    let parent = dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
-    let partial = parent.join(format!(".{name}.partial-{}", std::process::id()));
-    let result = (|| -> Result<()> {
-        std::fs::create_dir(&partial).with_context(|| format!("creating {}", partial.display()))?;
-        let files = [
+    crate::output::write_dir_atomic(
+        dir,
+        &[
             ("cloud.ply", ply::encode(&scene_cloud(scene)).context("encoding cloud.ply")?),
             ("image.png", rgb_png(&scene.frame)?),
             ("depth.png", depth_png(&scene.frame)?),
             ("scene.json", serde_json::to_vec_pretty(&scene_json(scene, time_step_secs))?),
-        ];
-        for (file, bytes) in files {
-            crate::output::write_atomic(&partial.join(file), &bytes).with_context(|| format!("writing {file}"))?;
-        }
-        if dir.exists() {
-            bail!("{} appeared while the scene was being written; it is left as it was", dir.display());
-        }
-        std::fs::rename(&partial, dir).with_context(|| format!("moving the scene into {}", dir.display()))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_dir_all(&partial);
-    }
-    result
+        ],
+    )
 }
 
 /// The cloud with pixel coordinates and ground truth as extra PLY properties.

@@ -56,7 +56,8 @@ pub fn run(args: &Args) -> Result<()> {
         println!("warped {} poses -> {}", warped.len(), args.output.display());
     } else {
         let cloud = read_ply(&args.input, "cloud")?;
-        let warped = PointCloud { points: map.eval_many(&cloud.points), ..cloud };
+        // Per-point extras (pixels, ground truth) do not follow the warp: they are dropped.
+        let warped = PointCloud { points: map.eval_many(&cloud.points), extra: Vec::new(), ..cloud };
         ply::write(&args.output, &warped).with_context(|| format!("writing {}", args.output.display()))?;
         println!("warped {} points -> {}", warped.points.len(), args.output.display());
     }

@@ -48,12 +48,6 @@ impl CrossingConfiguration {
         self.passes.iter().map(|p| if matches!(p, Pass::Over(_)) { 'O' } else { 'U' }).collect()
     }
 
-    /// The same configuration read from the other end of the rope.
-    #[must_use]
-    pub fn reversed(&self) -> String {
-        self.pattern().chars().rev().collect()
-    }
-
     /// Whether this is the configuration `pattern` read from either end, with crossings
     /// visited in the same order (ids compared up to renumbering).
     #[must_use]

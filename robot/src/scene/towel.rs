@@ -14,7 +14,8 @@ use crate::sim::{Simulator, Table, TowelSpec};
 pub enum TowelState {
     /// Spread flat.
     Flat,
-    /// Folded in half along a grid line.
+    /// Folded: one edge lifted and laid down two thirds to three quarters of the way
+    /// across.
     Folded,
     /// Lifted by one point, swung and dropped.
     Crumpled,
@@ -110,7 +111,7 @@ pub fn make_towel(
     match state {
         TowelState::Flat => {}
         TowelState::Folded => {
-            // Lift one edge, carry it over the opposite edge, lay it down, let go.
+            // Lift one edge, carry it most of the way across, lay it down, let go.
             let edge: Vec<usize> = match rng.random_range(0..4) {
                 0 => (0..n).collect(),
                 1 => (0..n).map(|i| i * n + n - 1).collect(),
@@ -168,7 +169,7 @@ fn settle(sim: &mut impl Simulator, secs: f64) -> Result<(), RobotError> {
 fn glide(sim: &mut impl Simulator, from: Point3<f64>, to: Point3<f64>, secs: f64) -> Result<(), RobotError> {
     let steps = (secs / sim.time_step_secs()).ceil() as usize;
     for k in 1..=steps {
-        let s = 0.5 - 0.5 * (std::f64::consts::PI * k as f64 / steps as f64).cos();
+        let s = crate::teleop::smooth_fraction(k, steps);
         sim.move_towel_handle(&(from + (to - from) * s))?;
         sim.step(1)?;
     }

@@ -94,13 +94,22 @@ fn start() -> Result<(), String> {
 /// PyBullet prints to stdout and stderr from C (its build time on import, a warning per
 /// link without inertia when loading a description), which would mix with lfd's own
 /// output and break `--json`: `quietly` runs a call with both sent to /dev/null. A failed
-/// call still raises, and its exception becomes the error.
+/// call still raises, and its exception becomes the error. The redirection is of the
+/// process's descriptors, so other threads' output during such a call (a description
+/// loading, a fraction of a second) is lost too.
 const QUIET: &CStr = c"
-import ctypes, os
+import ctypes, os, threading
 
 _libc = ctypes.CDLL(None)
+# One redirection at a time: two interleaved would save each other's /dev/null as the
+# descriptor to restore, and silence the process for good.
+_lock = threading.Lock()
 
 def quietly(function, args=(), kwargs=None):
+    with _lock:
+        return _quietly(function, args, kwargs)
+
+def _quietly(function, args, kwargs):
     _libc.fflush(None)
     saved = os.dup(1), os.dup(2)
     null = os.open(os.devnull, os.O_WRONLY)
