@@ -37,6 +37,15 @@ impl Arm {
         }
     }
 
+    /// The other arm: teleoperation's "switch arm".
+    #[must_use]
+    pub fn other(self) -> Arm {
+        match self {
+            Arm::Left => Arm::Right,
+            Arm::Right => Arm::Left,
+        }
+    }
+
     /// Index into per-arm arrays (left 0, right 1).
     #[must_use]
     pub fn index(self) -> usize {

@@ -157,6 +157,19 @@ fn an_unreachable_jog_is_refused_and_nothing_moves() {
 }
 
 #[test]
+fn switching_arms_jogs_the_other_gripper_only() {
+    let mut sim = Kinematic::new();
+    let active = Arm::Left.other();
+    assert_eq!((active, active.other()), (Arm::Right, Arm::Left));
+    let idle_before = sim.arm_joints(active.other()).unwrap();
+    let before = tool_pose(&sim, active).unwrap();
+    let up = Jog { translation_m: [0.0, 0.0, 0.03], rotation_rad: [0.0; 3], frame: JogFrame::World };
+    jog(&mut sim, active, &up, &MotionParams::default()).unwrap();
+    assert!((tool_pose(&sim, active).unwrap().translation.z - before.translation.z - 0.03).abs() < 1e-3);
+    assert_eq!(sim.arm_joints(active.other()).unwrap(), idle_before);
+}
+
+#[test]
 fn home_returns_from_anywhere() {
     let mut sim = Kinematic::new();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
