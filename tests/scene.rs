@@ -27,6 +27,23 @@ fn generate(task: &str, step: &str, out: &Path, extra: &[&str]) -> Output {
     lfd(&args)
 }
 
+/// `lfd appearance dataset --task rope --scenes SCENES --seed SEED --out OUT`.
+fn rope_dataset(out: &Path, scenes: u32, seed: u64) -> Output {
+    let (scenes, seed) = (scenes.to_string(), seed.to_string());
+    lfd(&[
+        "appearance",
+        "dataset",
+        "--task",
+        "rope",
+        "--scenes",
+        &scenes,
+        "--seed",
+        &seed,
+        "--out",
+        out.to_str().expect("a UTF-8 path"),
+    ])
+}
+
 fn text(o: &Output) -> (String, String) {
     (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
 }
@@ -209,18 +226,7 @@ fn any_pr2_description_can_be_used_and_pybullet_errors_carry_its_message() {
 fn appearance_dataset_labels_patches_from_ground_truth() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("patches");
-    let o = lfd(&[
-        "appearance",
-        "dataset",
-        "--task",
-        "rope",
-        "--scenes",
-        "3",
-        "--seed",
-        "40",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = rope_dataset(&out, 3, 40);
     assert!(o.status.success(), "{}", text(&o).1);
     let manifest: Value = serde_json::from_slice(&std::fs::read(out.join("dataset.json")).unwrap()).unwrap();
     let samples = manifest["samples"].as_array().unwrap();
@@ -247,22 +253,7 @@ fn train_eval_and_label_with_the_patch_cnn() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     let model = dir.path().join("model/rope.safetensors");
-    assert!(
-        lfd(&[
-            "appearance",
-            "dataset",
-            "--task",
-            "rope",
-            "--scenes",
-            "5",
-            "--seed",
-            "70",
-            "--out",
-            data.to_str().unwrap()
-        ])
-        .status
-        .success()
-    );
+    assert!(rope_dataset(&data, 5, 70).status.success());
     let o = lfd(&[
         "appearance",
         "train",
@@ -343,22 +334,7 @@ fn the_shipped_rope_model_labels_fresh_scenes() {
     // Seeds far from the ones it was trained on (20000-20599).
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("fresh");
-    assert!(
-        lfd(&[
-            "appearance",
-            "dataset",
-            "--task",
-            "rope",
-            "--scenes",
-            "10",
-            "--seed",
-            "7000000",
-            "--out",
-            data.to_str().unwrap()
-        ])
-        .status
-        .success()
-    );
+    assert!(rope_dataset(&data, 10, 7_000_000).status.success());
     let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../appearance/models/rope.safetensors");
     let o = lfd(&[
         "appearance",

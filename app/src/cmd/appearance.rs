@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use lfd_appearance::cnn::{PatchNet, TrainParams};
 use lfd_appearance::dataset::{self, Manifest, PatchSet, Sample, is_validation};
 use lfd_appearance::labels::rope_class;
-use lfd_appearance::{Crop, Image, PixelPoints, Preprocess, RopeClass, patches};
+use lfd_appearance::{Crop, Downsampled, Image, PixelPoints, Preprocess, RopeClass, patches};
 use lfd_robot::pr2::Pr2;
 use lfd_robot::scene::{Scene, Surface, Task, Truth, generate};
 use lfd_robot::sim::pybullet::PyBullet;
@@ -208,21 +208,21 @@ fn label_scene(scene: &Scene, table: &Table, background_ratio: f64, seed: u64) -
         let on_rope = c.surface[representative] == Surface::Rope;
         rope_class(on_rope.then_some(c.rope_s_m[representative]), length, position, &crossings)
     };
-    let mut chosen: Vec<([u32; 2], RopeClass)> = kept
-        .representative
-        .iter()
-        .zip(&kept.points)
-        .zip(&kept.pixels)
-        .filter_map(|((&r, &p), &px)| class_of(r, p).map(|class| (px, class)))
-        .collect();
+    // Each voxel's pixel and class; voxels in a margin between classes have none.
+    let labelled = |d: &Downsampled| -> Vec<([u32; 2], RopeClass)> {
+        d.representative
+            .iter()
+            .zip(&d.points)
+            .zip(&d.pixels)
+            .filter_map(|((&r, &p), &px)| class_of(r, p).map(|class| (px, class)))
+            .collect()
+    };
+    let mut chosen = labelled(&kept);
     let rope = chosen.iter().filter(|(_, cl)| *cl != RopeClass::Background).count();
-    let mut removed: Vec<([u32; 2], RopeClass)> = everything
-        .representative
-        .iter()
-        .zip(&everything.points)
-        .zip(&everything.pixels)
-        .filter_map(|((&r, &p), &px)| class_of(r, p).map(|class| (px, class)))
-        .filter(|(px, cl)| *cl == RopeClass::Background && !kept.pixels.contains(px))
+    let kept_pixels: std::collections::HashSet<[u32; 2]> = kept.pixels.iter().copied().collect();
+    let mut removed: Vec<([u32; 2], RopeClass)> = labelled(&everything)
+        .into_iter()
+        .filter(|(px, cl)| *cl == RopeClass::Background && !kept_pixels.contains(px))
         .collect();
     removed.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
     removed.truncate((rope as f64 * background_ratio).round() as usize);

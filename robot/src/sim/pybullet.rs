@@ -342,17 +342,17 @@ impl PyBullet {
         Ok(best.map(|(_, k)| k))
     }
 
-    /// Towel nodes within the grasp region.
+    /// Towel nodes within the grasp region: index and position.
     fn towel_nodes_between_pads(
         &self,
         world_from_tool: &Isometry3<f64>,
         opening_m: f64,
-    ) -> Result<Vec<usize>, RobotError> {
+    ) -> Result<Vec<(usize, Point3<f64>)>, RobotError> {
         let Some(nodes) = self.towel_nodes()? else { return Ok(Vec::new()) };
         let [x, y, z] = GRASP_REGION_M;
         let half_open = opening_m / 2.0 + 0.01;
         Ok(nodes
-            .iter()
+            .into_iter()
             .enumerate()
             .filter(|(_, p)| {
                 let q = world_from_tool.inverse_transform_point(p);
@@ -360,7 +360,6 @@ impl PyBullet {
                     && (y[0] - half_open..=y[1] + half_open).contains(&q.y)
                     && (z[0] - 0.01..=z[1] + 0.01).contains(&q.z)
             })
-            .map(|(i, _)| i)
             .collect())
     }
 
@@ -531,10 +530,9 @@ impl Simulator for PyBullet {
             }
             let nodes = self.towel_nodes_between_pads(&world_from_tool, opening)?;
             if let (Some(towel), false) = (&self.towel, nodes.is_empty()) {
-                let world_nodes = self.towel_nodes()?.unwrap_or_default();
                 let mut anchors = Vec::new();
-                for &n in &nodes {
-                    let in_palm = world_from_palm.inverse_transform_point(&world_nodes[n]);
+                for &(n, position) in &nodes {
+                    let in_palm = world_from_palm.inverse_transform_point(&position);
                     let a: i32 = self
                         .call(
                             py,
