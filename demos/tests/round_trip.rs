@@ -133,6 +133,7 @@ fn damaged_files_are_rejected_naming_the_file_and_the_problem() {
             Ok(read) => common::assert_same(&read, &demo),
         }
     }
+    eprintln!("{rejected} of 200 files with bit flips rejected");
     assert!(rejected > 150, "only {rejected} of 200 damaged files were rejected");
     let err = read_demo(&dir.path().join("absent.mcap")).unwrap_err();
     assert!(matches!(err, DemoError::Io { .. }) && err.to_string().contains("absent.mcap"));

@@ -37,6 +37,7 @@ fn bare_table_cloud_lies_on_the_table_plane() {
         .collect();
     assert!(on_table.len() > 20_000, "the camera sees {} table points", on_table.len());
     let within = on_table.iter().filter(|&&d| d < 0.005).count() as f64 / on_table.len() as f64;
+    eprintln!("{:.2} % of {} table points within 5 mm of the plane", 100.0 * within, on_table.len());
     assert!(within >= 0.95, "{:.1} % of table points within 5 mm of its plane", 100.0 * within);
 }
 
