@@ -240,32 +240,6 @@ fn bench_runs_small() {
     assert!(v["exact_ms_per_pair"].as_f64().expect("ms") > 0.0);
 }
 
-#[test]
-fn demo_selects_the_right_configuration_and_lands_the_grasp() {
-    let sc = Scene::new();
-    let o = lfd(&["demo", "--out", &sc.s("demo")]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let text = stdout(&o);
-    assert!(text.contains(": right)"), "{text}");
-    let mm: f64 = text
-        .split("warped grasp lands ")
-        .nth(1)
-        .and_then(|t| t.split(' ').next())
-        .and_then(|t| t.parse().ok())
-        .expect("grasp error");
-    assert!(mm < 10.0, "grasp error {mm} mm");
-    for f in [
-        "test_scene.ply",
-        "best_demo.ply",
-        "warped_demo.ply",
-        "warp.json",
-        "demo_trajectory.json",
-        "warped_trajectory.json",
-    ] {
-        assert!(sc.path("demo").join(f).is_file(), "{f}");
-    }
-}
-
 /// Runs lfd and checks that it failed with `code` and a message containing every `words`.
 fn fails(args: &[&str], code: i32, words: &[&str]) {
     let o = lfd(args);

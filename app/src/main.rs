@@ -11,9 +11,9 @@ mod cli_error;
 mod cloud_io;
 mod cmd;
 mod output;
+mod pipeline;
 mod ply;
 mod rpm_args;
-mod svg;
 mod warpfile;
 
 use std::process::ExitCode;
@@ -54,8 +54,11 @@ enum Command {
     Scene(cmd::scene::Args),
     /// Measure performance.
     Bench(cmd::bench::Args),
-    /// Run the registration pipeline end to end on a built-in scene.
+    /// The main job: a cached library of scripted demos, a new scene, selection,
+    /// transfer and replay on the PR2, saved for Rerun.
     Demo(cmd::demo::Args),
+    /// Choose the demo that fits a scene, warp its trajectory and execute it on the PR2.
+    Transfer(cmd::transfer::Args),
 }
 
 fn main() -> ExitCode {
@@ -79,6 +82,7 @@ fn main() -> ExitCode {
         Command::Scene(args) => cmd::scene::run(&args),
         Command::Bench(args) => cmd::bench::run(&args),
         Command::Demo(args) => cmd::demo::run(&args),
+        Command::Transfer(args) => cmd::transfer::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

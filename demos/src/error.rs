@@ -69,7 +69,8 @@ pub enum DemoError {
 }
 
 impl DemoError {
-    pub(crate) fn field(field: &str, message: impl Into<String>) -> Self {
+    /// A [`DemoError::Field`] naming `field`.
+    pub fn field(field: &str, message: impl Into<String>) -> Self {
         DemoError::Field { field: field.to_owned(), message: message.into() }
     }
 

@@ -210,6 +210,24 @@ impl DemoWriter {
     }
 }
 
+impl DemoWriter {
+    /// Abandons the recording: the writer stops and the partial file is removed, so that
+    /// nothing of it is left in the library.
+    ///
+    /// # Errors
+    /// [`DemoError::Io`] when the partial file cannot be removed.
+    pub fn discard(mut self) -> Result<(), DemoError> {
+        self.sender = None;
+        if let Some(worker) = self.worker.take() {
+            // The worker's own outcome does not matter: its file is going.
+            let _ = worker.join();
+        }
+        std::fs::remove_file(&self.partial)
+            .map_err(DemoError::io(&self.partial, "removing the discarded recording"))?;
+        sync_dir(&self.partial)
+    }
+}
+
 impl Drop for DemoWriter {
     /// A writer dropped without [`DemoWriter::finish`] flushes what it has and leaves the
     /// partial file, exactly as a crash would, for `recover`.

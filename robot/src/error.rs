@@ -117,6 +117,25 @@ pub enum RobotError {
         /// Rotation error at that configuration.
         rotation_error_rad: f64,
     },
+    /// A waypoint of a tool path cannot be reached.
+    #[error("tool waypoint at ({:.3}, {:.3}, {:.3}) m: {reason}", position[0], position[1], position[2])]
+    Waypoint {
+        /// The waypoint's position, world frame.
+        position: [f64; 3],
+        /// Why IK failed there.
+        reason: String,
+    },
+    /// Consecutive waypoints of a path need a joint to jump (an IK branch change).
+    #[error(
+        "tool waypoint at ({:.3}, {:.3}, {:.3}) m: a joint would jump {jump_rad:.2} rad from the previous waypoint",
+        position[0], position[1], position[2]
+    )]
+    Discontinuous {
+        /// The waypoint's position, world frame.
+        position: [f64; 3],
+        /// The largest joint change.
+        jump_rad: f64,
+    },
     /// The Python environment the simulator needs is missing or broken.
     #[error("{message}")]
     PythonEnvironment {

@@ -19,6 +19,21 @@ impl Chain {
         base_from_link * self.last_from_tip
     }
 
+    /// The origins of every joint and then the tip at `q`, in the base frame: the chain
+    /// drawn as a polyline.
+    #[must_use]
+    pub fn joint_origins(&self, q: &[f64]) -> Vec<Vector3<f64>> {
+        let mut base_from_link = Isometry3::identity();
+        let mut out = Vec::with_capacity(self.joints.len() + 1);
+        for (joint, &v) in self.joints.iter().zip(q) {
+            let base_from_joint = base_from_link * joint.previous_from_joint;
+            out.push(base_from_joint.translation.vector);
+            base_from_link = base_from_joint * joint.motion(v);
+        }
+        out.push((base_from_link * self.last_from_tip).translation.vector);
+        out
+    }
+
     /// `base_from_tip` and the geometric Jacobian (6×n: linear velocity rows, then angular,
     /// both in the base frame, of the tip's origin).
     #[must_use]

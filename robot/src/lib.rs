@@ -5,8 +5,10 @@ pub mod camera;
 pub mod error;
 pub mod kinematics;
 pub mod model;
+pub mod motion;
 pub mod pr2;
 pub mod scene;
+pub mod script;
 pub mod sim;
 pub mod teleop;
 

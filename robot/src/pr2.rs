@@ -37,6 +37,21 @@ impl Arm {
         }
     }
 
+    /// Its name in files and on the command line: `left` or `right`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Arm::Left => "left",
+            Arm::Right => "right",
+        }
+    }
+
+    /// The arm called `name` (`left` or `right`).
+    #[must_use]
+    pub fn named(name: &str) -> Option<Arm> {
+        Self::BOTH.into_iter().find(|a| a.name() == name)
+    }
+
     /// The other arm: teleoperation's "switch arm".
     #[must_use]
     pub fn other(self) -> Arm {

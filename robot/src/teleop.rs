@@ -142,13 +142,21 @@ pub fn solve_tool_ik(
     params: &IkParams,
 ) -> Result<Vec<f64>, RobotError> {
     let pr2 = sim.pr2();
+    let original = seed;
     let seed: Vec<f64> = seed
         .iter()
         .zip(&pr2.arm(arm).joints)
         .map(|(&v, j)| if j.limits.is_none() { wrap_angle(v) } else { j.clamp(v) })
         .collect();
     let torso_from_tool = pr2.base_from_torso(sim.torso_m()).inverse() * world_from_tool;
-    Ok(solve_ik(pr2.arm(arm), &torso_from_tool, &seed, params)?.joints)
+    let solution = solve_ik(pr2.arm(arm), &torso_from_tool, &seed, params)?.joints;
+    // Continuous joints were solved near the wrapped seed: put them back near the caller's.
+    Ok(solution
+        .iter()
+        .zip(&pr2.arm(arm).joints)
+        .zip(seed.iter().zip(original))
+        .map(|((q, j), (w, o))| if j.limits.is_none() { q - w + o } else { *q })
+        .collect())
 }
 
 /// The tool pose one jog away from `world_from_tool`.

@@ -150,3 +150,38 @@ fn the_same_seed_gives_the_same_scene_after_a_reset() {
     assert!(home.iter().zip(&again).all(|(a, b)| (a - b).abs() < 1e-9));
     assert_eq!(line(&mut sim), first, "same seed, same rope and same image");
 }
+
+#[test]
+fn scripted_carries_make_a_loop_and_lay_the_end_over_it() {
+    use lfd_robot::motion::LineParams;
+    use lfd_robot::scene::rope::RopeStep;
+    use lfd_robot::scene::{Task, generate};
+    use lfd_robot::script::{CarryHeights, perform, plan, reachable_yaw};
+
+    let mut sim = world();
+    let table = WorldConfig::default().table;
+    let (heights, line) = (CarryHeights::default(), LineParams::default());
+    for step in [RopeStep::NoCrossing, RopeStep::Loop] {
+        let (mut performed, mut succeeded) = (0, 0);
+        for seed in 1000..1006 {
+            sim.reset().unwrap();
+            generate(&mut sim, Task::Rope, &step.number().to_string(), seed, &table).unwrap();
+            let rope = sim.rope_centre_line().unwrap().unwrap();
+            let Some(carry) =
+                plan(step, &rope).into_iter().find(|c| reachable_yaw(&sim, c, &table, &heights, &line.ik).is_some())
+            else {
+                continue;
+            };
+            let held = perform(&mut sim, &carry, &table, &heights, &line).unwrap();
+            assert!(matches!(held, Held::RopeLink(_)), "{held:?}");
+            sim.step(240).unwrap();
+            performed += 1;
+            let outcome = step.outcome(&sim.rope_centre_line().unwrap().unwrap());
+            succeeded += usize::from(outcome.success);
+            eprintln!("step {} seed {seed}: `{}` (goal `{}`)", step.number(), outcome.pattern, outcome.goal);
+        }
+        eprintln!("step {}: {succeeded} of {performed} carries succeeded", step.number());
+        assert!(performed >= 3, "step {}: only {performed} of 6 scenes had a carry in reach", step.number());
+        assert!(succeeded * 5 >= performed * 4, "step {}: {succeeded} of {performed} carries succeeded", step.number());
+    }
+}

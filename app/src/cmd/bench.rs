@@ -28,6 +28,8 @@ pub enum What {
     Demos(super::bench_demos::DemosArgs),
     /// Appearance: patch CNN inference rate.
     Appearance(super::bench_appearance::AppearanceArgs),
+    /// Transfer: success over generated scenes with and without the prior.
+    Transfer(super::bench_transfer::TransferArgs),
 }
 
 /// Arguments of `lfd bench registration`.
@@ -54,6 +56,7 @@ pub fn run(args: &Args) -> Result<()> {
         What::Robot(a) => super::bench_robot::run(a),
         What::Demos(a) => super::bench_demos::run(a),
         What::Appearance(a) => super::bench_appearance::run(a),
+        What::Transfer(a) => super::bench_transfer::run(a),
     }
 }
 

@@ -58,6 +58,9 @@ pub enum DemosCommand {
     },
     /// Turn recordings cut short (*.mcap.partial) into demos from every complete chunk.
     Recover,
+    /// Record scripted demonstrations: scenes generated from seeds, performed by a
+    /// program that knows their ground truth, kept when the outcome is right.
+    Synthesize(super::synthesize::Args),
 }
 
 /// The library's directory: `--library`, then `LFD_LIBRARY`, then the user's data dir.
@@ -94,6 +97,7 @@ pub fn run(args: &Args) -> Result<()> {
         }
         DemosCommand::Export { id, ply } => export(&library, id, ply),
         DemosCommand::Recover => recover(&library),
+        DemosCommand::Synthesize(synth) => super::synthesize::run(&library, synth).map(|_| ()),
     }
 }
 

@@ -6,9 +6,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use lfd_appearance::cnn::PatchNet;
-use lfd_appearance::{Crop, Image, PixelPoints, Preprocess, patches};
+use lfd_appearance::{Crop, PixelPoints};
 use serde_json::Value;
 
+use crate::pipeline::perceive::label;
 use crate::ply::{self, PointCloud};
 
 /// Arguments of `lfd label`.
@@ -68,19 +69,14 @@ pub fn run(args: &Args) -> Result<()> {
         .collect::<Result<_>>()?;
     let (width, height, rgb) = read_png(&args.image)?;
     let crop = workspace_crop(&args.camera)?;
-    let preprocess = Preprocess { crop, ..Preprocess::default() };
-    let points = PixelPoints { positions: &cloud.points, rgb: colors, pixels: &pixels };
-    let kept = preprocess
-        .run(points, width, height)
-        .with_context(|| format!("{} and {}", args.cloud.display(), args.image.display()))?;
-    let image = Image::new(width, height, &rgb).with_context(|| args.image.display().to_string())?;
-    let bytes = patches(&image, &kept.pixels)?;
     let model = PatchNet::load(&args.model)?;
-    let probabilities = model.probabilities(&bytes, kept.points.len())?;
+    let points = PixelPoints { positions: &cloud.points, rgb: colors, pixels: &pixels };
+    let kept = label(points, width, height, &rgb, crop, &model)
+        .with_context(|| format!("{} and {}", args.cloud.display(), args.image.display()))?;
     let out = PointCloud {
         points: kept.points.clone(),
         colors: Some(kept.rgb.clone()),
-        probabilities: Some((model.info.classes.len(), probabilities.iter().map(|&p| f64::from(p)).collect())),
+        probabilities: Some((kept.classes.len(), kept.probabilities.iter().map(|&p| f64::from(p)).collect())),
         extra: vec![
             ("u".into(), kept.pixels.iter().map(|p| f64::from(p[0])).collect()),
             ("v".into(), kept.pixels.iter().map(|p| f64::from(p[1])).collect()),

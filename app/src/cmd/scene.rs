@@ -213,8 +213,13 @@ fn depth_png(frame: &CameraFrame) -> Result<Vec<u8>> {
     png(frame.intrinsics.width, frame.intrinsics.height, png::ColorType::Grayscale, png::BitDepth::Sixteen, &bytes)
 }
 
-fn run_check(args: &CheckArgs) -> Result<()> {
-    let path = args.dir.join("scene.json");
+/// The step and rope centre line of the rope scene in `dir` (its `scene.json`).
+///
+/// # Errors
+/// A missing or malformed `scene.json`, or a scene of another task, naming the file and
+/// the field.
+pub fn read_rope_scene(dir: &Path) -> Result<(u32, Vec<Point3<f64>>)> {
+    let path = dir.join("scene.json");
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
     let scene: Value = serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
     let field = |name: &str| scene.get(name).with_context(|| format!("{}: no field `{name}`", path.display()));
@@ -222,8 +227,12 @@ fn run_check(args: &CheckArgs) -> Result<()> {
         bail!("{}: field `format`: \"lfd-scene\" expected", path.display());
     }
     if field("task")?.as_str() != Some("rope") {
-        bail!("{}: field `task`: only rope scenes have a crossing configuration", path.display());
+        bail!("{}: field `task`: a rope scene expected, found {}", path.display(), field("task")?);
     }
+    let step = field("step")?
+        .as_u64()
+        .filter(|s| (1..=3).contains(s))
+        .with_context(|| format!("{}: field `step`: 1, 2 or 3 expected", path.display()))?;
     let line = field("truth")?
         .get("centre_line")
         .and_then(Value::as_array)
@@ -238,6 +247,15 @@ fn run_check(args: &CheckArgs) -> Result<()> {
             }
         })
         .collect::<Result<Vec<_>>>()?;
+    Ok((step as u32, line))
+}
+
+fn run_check(args: &CheckArgs) -> Result<()> {
+    let path = args.dir.join("scene.json");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let scene: Value = serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    let field = |name: &str| scene.get(name).with_context(|| format!("{}: no field `{name}`", path.display()));
+    let (_, line) = read_rope_scene(&args.dir)?;
     let config = crossing_configuration(&line);
     let determinant = knot_determinant(&line);
     let pattern = config.pattern();

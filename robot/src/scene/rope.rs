@@ -81,17 +81,67 @@ impl RopeStep {
     }
 }
 
+/// The crossing configuration of an overhand knot laid flat: `OUOUOU`.
+#[must_use]
+pub fn overhand() -> CrossingConfiguration {
+    CrossingConfiguration {
+        crossings: Vec::new(),
+        passes: vec![Pass::Over(0), Pass::Under(1), Pass::Over(2), Pass::Under(0), Pass::Over(1), Pass::Under(2)],
+    }
+}
+
+/// How a step ended: the rope's configuration and knot, and whether they are what the
+/// step should produce.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Outcome {
+    /// The step performed.
+    pub step: u32,
+    /// Passes from the rope's first end, e.g. `OUUO`.
+    pub pattern: String,
+    /// The pattern the step should produce.
+    pub goal: String,
+    /// Knot determinant (1 unknotted, 3 overhand).
+    pub knot_determinant: u64,
+    /// Whether the rope is in the goal configuration (and knotted as it should be).
+    pub success: bool,
+}
+
+impl RopeStep {
+    /// The crossing configuration the step should produce: the start of the next step,
+    /// or an overhand knot after step 3.
+    #[must_use]
+    pub fn goal(self) -> CrossingConfiguration {
+        match self {
+            RopeStep::NoCrossing => RopeStep::Loop.configuration(),
+            RopeStep::Loop => RopeStep::ReadyToPull.configuration(),
+            RopeStep::ReadyToPull => overhand(),
+        }
+    }
+
+    /// Judges the rope `centre_line` after this step.
+    #[must_use]
+    pub fn outcome(self, centre_line: &[Point3<f64>]) -> Outcome {
+        let configuration = crossing_configuration(centre_line);
+        let knot_determinant = knot_determinant(centre_line);
+        let expected_determinant = if self == RopeStep::ReadyToPull { 3 } else { 1 };
+        let success = configuration.matches(&self.goal()) && knot_determinant == expected_determinant;
+        Outcome {
+            step: self.number(),
+            pattern: configuration.pattern(),
+            goal: self.goal().pattern(),
+            knot_determinant,
+            success,
+        }
+    }
+}
+
 /// The rope's shape when it forms an overhand knot (for tests and for checking the
 /// outcome of step 3).
 #[must_use]
 pub fn overhand_knot(spec: &RopeSpec, table: &Table, rng: &mut impl Rng) -> Option<Vec<Point3<f64>>> {
     let start = std::f64::consts::PI + rng.random_range(-0.15..0.15);
     let range = (start, rng.random_range(9.0..9.6));
-    let overhand = CrossingConfiguration {
-        crossings: Vec::new(),
-        passes: vec![Pass::Over(0), Pass::Under(1), Pass::Over(2), Pass::Under(0), Pass::Over(1), Pass::Under(2)],
-    };
-    (0..200).find_map(|_| knotted_layout(spec, table, range, false, &overhand, rng))
+    (0..200).find_map(|_| knotted_layout(spec, table, range, false, &overhand(), rng))
 }
 
 /// Where ropes are laid out: the part of the table both arms reach (x, y in metres).

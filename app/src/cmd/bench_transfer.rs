@@ -1,0 +1,95 @@
+//! `lfd bench transfer`: transfer success over generated test scenes, with and without
+//! the appearance prior, side by side on the same scenes, and the time selection takes.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use lfd_appearance::cnn::PatchNet;
+use lfd_demos::Library;
+use lfd_robot::pr2::Pr2;
+use lfd_robot::sim::WorldConfig;
+use lfd_robot::sim::pybullet::PyBullet;
+use serde_json::json;
+
+use super::demos::library_root;
+use super::synthesize::{ROPE_MODEL, SCRIPTED_STEPS};
+use crate::pipeline::config::TransferConfig;
+use crate::pipeline::transfer::{TestScene, transfer};
+use crate::pipeline::viz::{Sink, Viz};
+
+/// Arguments of `lfd bench transfer`.
+#[derive(Debug, clap::Args)]
+pub struct TransferArgs {
+    /// The demo library (e.g. made by `lfd demos synthesize`).
+    #[arg(long)]
+    pub library: Option<PathBuf>,
+    /// Test scenes per step.
+    #[arg(long, default_value_t = 10)]
+    pub scenes: u64,
+    /// Seed of the first test scene (library scenes start at 100000).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `lfd bench transfer`.
+///
+/// # Errors
+/// A missing library, model or simulator.
+pub fn run(args: &TransferArgs) -> Result<()> {
+    let library = Library::new(library_root(args.library.as_deref()));
+    let model = PatchNet::load(std::path::Path::new(ROPE_MODEL))?;
+    let config = TransferConfig::default();
+    let viz = Viz::open(&Sink::Off)?;
+    let mut sim = PyBullet::new(Pr2::builtin()?, WorldConfig::default()).context("starting the simulator")?;
+    let mut rows = Vec::new();
+    for step in SCRIPTED_STEPS {
+        for no_prior in [false, true] {
+            let (mut success, mut refused, mut selection) = (0, 0, Vec::new());
+            for seed in args.seed..args.seed + args.scenes {
+                let scene = TestScene::Generate { step, seed };
+                match transfer(&mut sim, &scene, &library, &model, &config, no_prior, &viz) {
+                    Ok(report) => {
+                        success += usize::from(report.outcome.success);
+                        selection.push(report.selection_seconds);
+                    }
+                    Err(e) => {
+                        refused += 1;
+                        eprintln!(
+                            "step {} seed {seed}{}: {e:#}",
+                            step.number(),
+                            if no_prior { " (no prior)" } else { "" }
+                        );
+                    }
+                }
+            }
+            selection.sort_by(f64::total_cmp);
+            let median = selection.get(selection.len() / 2).copied().unwrap_or(f64::NAN);
+            rows.push(json!({
+                "step": step.number(), "prior": !no_prior, "scenes": args.scenes, "success": success,
+                "refused": refused, "success_rate": success as f64 / args.scenes as f64,
+                "selection_median_s": median,
+            }));
+        }
+    }
+    let demos = library.entries()?.0.len();
+    if args.json {
+        println!("{}", json!({ "library_demos": demos, "rows": rows }));
+    } else {
+        println!("transfer success over {} scenes per step, library of {demos} demos:", args.scenes);
+        for r in &rows {
+            println!(
+                "  step {} {:<13} {:>3}/{} succeeded ({} refused), selection median {:.3} s",
+                r["step"],
+                if r["prior"] == true { "with prior" } else { "without prior" },
+                r["success"],
+                r["scenes"],
+                r["refused"],
+                r["selection_median_s"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,185 @@
+//! Settings of demo selection and trajectory transfer, read from a TOML file
+//! (`lfd transfer --config FILE`); every field has a default, and `docs/transfer.toml`
+//! lists them all with their meaning.
+
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use lfd_registration::{RankParams, RpmParams, Similarity};
+use serde::{Deserialize, Serialize};
+
+/// Everything `lfd transfer` can be told.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct TransferConfig {
+    /// How demos are ranked.
+    pub selection: SelectionConfig,
+    /// How the warped trajectory is executed.
+    pub execution: ExecutionConfig,
+}
+
+/// Demo selection: each candidate's score is
+/// `bending_weight * (bending(f) + bending(g)) + appearance_weight * appearance`,
+/// lowest first (paper section VI).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SelectionConfig {
+    /// Weight of the bending costs of the forward and backward warps.
+    pub bending_weight: f64,
+    /// Weight of the appearance mismatch (mean label dissimilarity of matched points).
+    pub appearance_weight: f64,
+    /// Label similarity of the prior: `histogram` (the paper's), `kl` or `none`.
+    pub prior: String,
+    /// Weight `beta` of the prior in the correspondences (paper eq. 7).
+    pub beta: f64,
+    /// Candidates registered exactly after the screening pass.
+    pub top_k: usize,
+    /// Starting rotations about the vertical axis tried per registration.
+    pub turns: usize,
+}
+
+impl Default for SelectionConfig {
+    fn default() -> Self {
+        let rpm = RpmParams::default();
+        Self {
+            bending_weight: 1.0,
+            appearance_weight: rpm.appearance_weight,
+            prior: "histogram".into(),
+            beta: rpm.beta,
+            top_k: RankParams::default().top_k,
+            turns: rpm.turns,
+        }
+    }
+}
+
+/// Execution of the warped trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExecutionConfig {
+    /// Largest joint speed as a fraction of its limit; a warped trajectory that would be
+    /// faster is slowed down uniformly.
+    pub max_speed_fraction: f64,
+    /// Seconds to move from the robot's current joints to the trajectory's start.
+    pub lead_in_secs: f64,
+    /// Seconds the world runs after the trajectory before the outcome is judged.
+    pub settle_secs: f64,
+}
+
+impl Default for ExecutionConfig {
+    fn default() -> Self {
+        Self { max_speed_fraction: 0.8, lead_in_secs: 1.0, settle_secs: 1.0 }
+    }
+}
+
+impl TransferConfig {
+    /// The configuration in `path`, or the defaults without one.
+    ///
+    /// # Errors
+    /// An unreadable file, TOML errors (with the offending key) and out-of-range values,
+    /// each naming the file.
+    pub fn load(path: Option<&Path>) -> Result<Self> {
+        let Some(path) = path else { return Ok(Self::default()) };
+        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let config: Self =
+            toml::from_str(&text).with_context(|| format!("{}: not a transfer configuration", path.display()))?;
+        config.validate().with_context(|| path.display().to_string())?;
+        Ok(config)
+    }
+
+    fn validate(&self) -> Result<()> {
+        let s = &self.selection;
+        let e = &self.execution;
+        for (field, value, ok) in [
+            ("selection.bending_weight", s.bending_weight, s.bending_weight > 0.0),
+            ("selection.appearance_weight", s.appearance_weight, s.appearance_weight >= 0.0),
+            ("selection.beta", s.beta, s.beta >= 0.0),
+            (
+                "execution.max_speed_fraction",
+                e.max_speed_fraction,
+                e.max_speed_fraction > 0.0 && e.max_speed_fraction <= 1.0,
+            ),
+            ("execution.lead_in_secs", e.lead_in_secs, e.lead_in_secs > 0.0),
+            ("execution.settle_secs", e.settle_secs, e.settle_secs >= 0.0),
+        ] {
+            if !(value.is_finite() && ok) {
+                bail!("field `{field}`: {value} is out of range");
+            }
+        }
+        if s.top_k == 0 || s.turns == 0 {
+            bail!("fields `selection.top_k` and `selection.turns`: at least 1 expected");
+        }
+        self.similarity()?;
+        Ok(())
+    }
+
+    /// The prior's similarity (`None`: no prior).
+    ///
+    /// # Errors
+    /// An unknown name.
+    pub fn similarity(&self) -> Result<Option<Similarity>> {
+        match self.selection.prior.as_str() {
+            "histogram" => Ok(Some(Similarity::HistogramIntersection)),
+            "kl" => Ok(Some(Similarity::SymmetricKl)),
+            "none" => Ok(None),
+            other => bail!("field `selection.prior`: `{other}`: histogram, kl or none expected"),
+        }
+    }
+
+    /// The ranking parameters; `no_prior` turns the appearance prior and score off.
+    ///
+    /// # Errors
+    /// As [`TransferConfig::similarity`].
+    pub fn rank_params(&self, no_prior: bool) -> Result<RankParams> {
+        let s = &self.selection;
+        let prior = if no_prior { None } else { self.similarity()? };
+        let exact = RpmParams {
+            prior,
+            beta: s.beta,
+            // The ranker orders by bending + weight * appearance; the ratio keeps the order
+            // of the configured combination.
+            appearance_weight: if prior.is_some() { s.appearance_weight / s.bending_weight } else { 0.0 },
+            turns: s.turns,
+            ..RpmParams::default()
+        };
+        Ok(RankParams { exact, top_k: s.top_k, ..RankParams::default() })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_documented_file_holds_the_defaults() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/transfer.toml");
+        assert_eq!(TransferConfig::load(Some(&path)).unwrap(), TransferConfig::default());
+    }
+
+    #[test]
+    fn bad_files_name_the_file_and_the_field() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.toml");
+        for (text, words) in [
+            ("[selection]\nbending_wieght = 2.0\n", "bending_wieght"),
+            ("[selection]\nprior = \"cosine\"\n", "selection.prior"),
+            ("[execution]\nmax_speed_fraction = 1.5\n", "execution.max_speed_fraction"),
+            ("[selection]\ntop_k = 0\n", "selection.top_k"),
+        ] {
+            std::fs::write(&path, text).unwrap();
+            let e = format!("{:#}", TransferConfig::load(Some(&path)).unwrap_err());
+            assert!(e.contains("t.toml") && e.contains(words), "{text:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn no_prior_turns_the_prior_and_its_score_off_and_weights_keep_their_ratio() {
+        let mut config = TransferConfig::default();
+        config.selection.bending_weight = 2.0;
+        config.selection.appearance_weight = 0.5;
+        let on = config.rank_params(false).unwrap();
+        assert_eq!(on.exact.prior, Some(Similarity::HistogramIntersection));
+        assert!((on.exact.appearance_weight - 0.25).abs() < 1e-12);
+        let off = config.rank_params(true).unwrap();
+        assert_eq!((off.exact.prior, off.exact.appearance_weight), (None, 0.0));
+    }
+}

@@ -1,0 +1,203 @@
+//! Trajectory transfer: the chosen demo's gripper poses warped into the test scene by
+//! the registration's `f` (positions by `f`, orientations by its Jacobian projected onto
+//! SO(3)), segment by segment between gripper events, turned into joint trajectories by
+//! IK under the joint limits, timed, and played on the simulator with the demo's
+//! gripper events.
+
+use anyhow::{Context, Result, bail};
+use lfd_demos::model::CLOSED_BELOW_M;
+use lfd_demos::{ArmTrajectory, Demo, Pose};
+use lfd_registration::Tps;
+use lfd_registration::warp::warp_pose;
+use lfd_robot::IkParams;
+use lfd_robot::motion::{GripperEvent, JointTrajectory, MAX_JOINT_STEP_RAD, smooth_times};
+use lfd_robot::pr2::Arm;
+use lfd_robot::sim::Simulator;
+use lfd_robot::teleop::solve_tool_ik;
+use nalgebra::{Isometry3, Matrix4, Quaternion, Translation3, UnitQuaternion};
+
+use super::config::ExecutionConfig;
+
+/// An arm's demo and warped tool poses.
+#[derive(Debug, Clone)]
+pub struct WarpedArm {
+    /// The arm.
+    pub arm: Arm,
+    /// The demo's tool poses.
+    pub demo: Vec<Isometry3<f64>>,
+    /// The same warped into the test scene.
+    pub warped: Vec<Isometry3<f64>>,
+}
+
+/// A transfer ready to execute.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// The arms that move, with their poses.
+    pub arms: Vec<WarpedArm>,
+    /// Their joint trajectories, timed from the start of execution.
+    pub trajectories: Vec<JointTrajectory>,
+    /// How much slower than the demo it runs (1: as demonstrated).
+    pub slowdown: f64,
+}
+
+/// Tool heights above the table top up to which a demo's samples are manipulation (and
+/// warped), metres; above it the arm is moving to or from its rest.
+pub const MANIPULATION_HEIGHT_M: f64 = 0.2;
+
+/// An arm counts as still when no joint strays farther than this from its first sample
+/// and its gripper neither opens nor closes, radians.
+const STILL_RAD: f64 = 0.01;
+
+/// Plans the transfer of `demo` by the warp `f` for the robot as it stands in `sim`, over
+/// a table whose top is at `table_top_m`: each moving arm's manipulation (its samples
+/// near the table, with the gripper events among them) is warped and solved by IK, with a
+/// lead-in from the arm's joints now.
+///
+/// # Errors
+/// A warped pose the arm cannot reach (named by segment, time and position) or that
+/// would make a joint jump; nothing is executed then.
+pub fn plan(
+    sim: &impl Simulator,
+    demo: &Demo,
+    f: &Tps,
+    table_top_m: f64,
+    config: &ExecutionConfig,
+    ik: &IkParams,
+) -> Result<Plan> {
+    let segments = demo.segments();
+    let segment_at = |t_ns: u64| {
+        segments
+            .iter()
+            .position(|s| t_ns >= s.start_ns && t_ns <= s.end_ns)
+            .map_or_else(String::new, |k| format!("segment {} ({})", k + 1, segments[k].starts_with))
+    };
+    let mut arms = Vec::new();
+    let mut trajectories = Vec::new();
+    for trajectory in &demo.arms {
+        let Some(arm) = Arm::named(&trajectory.arm) else {
+            bail!("demo `{}`: arm `{}`: left or right expected", demo.info.id, trajectory.arm);
+        };
+        if is_still(trajectory) {
+            continue;
+        }
+        // The manipulation: from the first to the last sample near the table. The moves
+        // from and back to the arm's rest are free-space motions, planned, not warped.
+        let near = |s: &lfd_demos::ArmSample| s.world_from_tool.translation[2] < table_top_m + MANIPULATION_HEIGHT_M;
+        let (Some(first), Some(last)) =
+            (trajectory.samples.iter().position(near), trajectory.samples.iter().rposition(near))
+        else {
+            continue;
+        };
+        let samples = &trajectory.samples[first..=last];
+        let demo_poses: Vec<Isometry3<f64>> = samples.iter().map(|s| isometry(&s.world_from_tool)).collect();
+        let mut warped = Vec::with_capacity(demo_poses.len());
+        let mut joints = Vec::with_capacity(demo_poses.len());
+        let mut seed = sim.arm_joints(arm)?;
+        for (i, (sample, pose)) in samples.iter().zip(&demo_poses).enumerate() {
+            let w = warp_pose(f, &pose.to_homogeneous(), i)?;
+            let target = isometry_of_matrix(&w);
+            let where_ = || {
+                format!(
+                    "{} arm, {}, t = {:.2} s: warped tool pose at ({:.3}, {:.3}, {:.3}) m",
+                    arm.name(),
+                    segment_at(sample.time_ns),
+                    sample.time_ns as f64 * 1e-9,
+                    target.translation.x,
+                    target.translation.y,
+                    target.translation.z
+                )
+            };
+            let q =
+                solve_tool_ik(sim, arm, &target, &seed, ik).with_context(|| format!("{} is unreachable", where_()))?;
+            let jump = q.iter().zip(&seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            if i > 0 && jump > MAX_JOINT_STEP_RAD {
+                bail!("{}: a joint would jump {jump:.2} rad from the previous pose", where_());
+            }
+            seed.clone_from(&q);
+            joints.push(q);
+            warped.push(target);
+        }
+        let start = sim.arm_joints(arm)?;
+        let limits: Vec<f64> = sim.pr2().arm(arm).joints.iter().map(|j| j.velocity_limit).collect();
+        let lead_in = smooth_times(&start, &joints[..1], &limits, config.max_speed_fraction, config.lead_in_secs)[0];
+        let t0 = samples[0].time_ns;
+        let demo_times: Vec<f64> = samples.iter().map(|s| (s.time_ns - t0) as f64 * 1e-9).collect();
+        let mut times_secs = vec![0.0];
+        times_secs.extend(demo_times.iter().map(|t| lead_in + t));
+        let mut all = vec![start];
+        all.extend(joints);
+        let events =
+            gripper_events(trajectory).into_iter().map(|(t, e)| (lead_in + (t - t0) as f64 * 1e-9, e)).collect();
+        trajectories.push(JointTrajectory { arm, times_secs, joints: all, events });
+        arms.push(WarpedArm { arm, demo: demo_poses, warped });
+    }
+    if trajectories.is_empty() {
+        bail!("demo `{}`: no arm moves", demo.info.id);
+    }
+    let slowdown = slow_down(sim, &mut trajectories, config.max_speed_fraction);
+    Ok(Plan { arms, trajectories, slowdown })
+}
+
+/// Stretches every trajectory's time after its lead-in by one factor so that no joint
+/// exceeds `max_fraction` of its velocity limit; returns the factor (at least 1).
+fn slow_down(sim: &impl Simulator, trajectories: &mut [JointTrajectory], max_fraction: f64) -> f64 {
+    let peak = trajectories
+        .iter()
+        .map(|t| {
+            let limits: Vec<f64> = sim.pr2().arm(t.arm).joints.iter().map(|j| j.velocity_limit).collect();
+            t.peak_speed_fraction(&limits)
+        })
+        .fold(0.0, f64::max);
+    let factor = (peak / max_fraction).max(1.0);
+    if factor > 1.0 {
+        for t in trajectories {
+            let lead_in = t.times_secs.get(1).copied().unwrap_or(0.0);
+            let stretch = |s: f64| if s <= lead_in { s } else { lead_in + (s - lead_in) * factor };
+            for s in &mut t.times_secs {
+                *s = stretch(*s);
+            }
+            for e in &mut t.events {
+                e.0 = stretch(e.0);
+            }
+        }
+    }
+    factor
+}
+
+fn is_still(trajectory: &ArmTrajectory) -> bool {
+    let Some(first) = trajectory.samples.first() else { return true };
+    gripper_events(trajectory).is_empty()
+        && trajectory.samples.iter().all(|s| s.joints.iter().zip(&first.joints).all(|(a, b)| (a - b).abs() < STILL_RAD))
+}
+
+/// The gripper events of a demo arm: where its opening crosses the closed threshold,
+/// timed at the sample before the crossing (nanoseconds of the demo's clock).
+fn gripper_events(trajectory: &ArmTrajectory) -> Vec<(u64, GripperEvent)> {
+    trajectory
+        .samples
+        .windows(2)
+        .filter_map(|w| {
+            let (was, is) = (w[0].gripper_m < CLOSED_BELOW_M, w[1].gripper_m < CLOSED_BELOW_M);
+            match (was, is) {
+                (false, true) => Some((w[0].time_ns, GripperEvent::Close)),
+                (true, false) => Some((w[0].time_ns, GripperEvent::Open)),
+                _ => None,
+            }
+        })
+        .collect()
+}
+
+/// A demo-file pose as a transform.
+#[must_use]
+pub fn isometry(pose: &Pose) -> Isometry3<f64> {
+    let [x, y, z, w] = pose.rotation_xyzw;
+    Isometry3::from_parts(
+        Translation3::from(pose.translation),
+        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+    )
+}
+
+fn isometry_of_matrix(m: &Matrix4<f64>) -> Isometry3<f64> {
+    let r = nalgebra::Rotation3::from_matrix_unchecked(m.fixed_view::<3, 3>(0, 0).into_owned());
+    Isometry3::from_parts(Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]), UnitQuaternion::from_rotation_matrix(&r))
+}

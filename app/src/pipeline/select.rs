@@ -1,0 +1,144 @@
+//! Demo selection: every candidate demo of the task (and step) is registered to the
+//! test scene with TPS-RPM and the appearance prior, and ranked by the configured
+//! combination of bending cost and appearance mismatch (paper section VI).
+
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use lfd_demos::{Demo, Library, read_demo};
+use lfd_registration::{Candidate, ClassProbabilities, Cloud, Registration, rank_clouds};
+use rayon::prelude::*;
+
+use super::config::TransferConfig;
+use super::perceive::Labelled;
+
+/// One ranked demo.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Ranked {
+    /// The demo's id.
+    pub id: String,
+    /// Its step.
+    pub step: String,
+    /// The configured score, lowest best.
+    pub score: f64,
+    /// `bending(f) + bending(g)`.
+    pub bending: f64,
+    /// Appearance mismatch (with the prior on).
+    pub appearance: Option<f64>,
+    /// Whether the costs are from the exact registration (else from screening).
+    pub exact: bool,
+}
+
+/// The outcome of selection.
+#[derive(Debug)]
+pub struct Selection {
+    /// Best first.
+    pub ranking: Vec<Ranked>,
+    /// The chosen demo.
+    pub demo: Demo,
+    /// Its registration to the test scene (`forward`: demo to scene).
+    pub registration: Registration,
+    /// Seconds spent registering and ranking.
+    pub seconds: f64,
+}
+
+/// The demos of `task` (and `step`, when given) in `library`.
+///
+/// # Errors
+/// An unreadable library, a demo file that fails to read (named), or no candidate.
+pub fn candidates(library: &Library, task: &str, step: Option<&str>) -> Result<Vec<Demo>> {
+    let (entries, unreadable) = library.entries()?;
+    if let Some(bad) = unreadable.first() {
+        bail!("{}: {} (run `lfd demos check`)", bad.path.display(), bad.error);
+    }
+    let chosen: Vec<_> =
+        entries.iter().filter(|e| e.info.task == task && step.is_none_or(|s| e.info.step == s)).collect();
+    if chosen.is_empty() {
+        let what = step.map_or_else(|| format!("task `{task}`"), |s| format!("task `{task}` step {s}"));
+        bail!(
+            "the demo library {} has no demos of {what} ({} demos in all); record some or run `lfd demos synthesize`",
+            library.root().display(),
+            entries.len()
+        );
+    }
+    chosen.par_iter().map(|e| read_demo(&library.absolute(e)).map_err(anyhow::Error::from)).collect()
+}
+
+/// The registration cloud of a demo's scene (with its labels when it has them).
+///
+/// # Errors
+/// A cloud too small to register, or labels of the wrong size, naming `file`.
+pub fn demo_cloud(demo: &Demo, file: &Path) -> Result<Cloud> {
+    let cloud = &demo.scene.cloud;
+    let points: Vec<[f64; 3]> = cloud.points.iter().map(|p| p.map(f64::from)).collect();
+    let labels = match &cloud.probabilities {
+        Some((k, values)) => Some(ClassProbabilities::new(*k, values.iter().map(|&v| f64::from(v)).collect(), "demo")?),
+        None => None,
+    };
+    Cloud::new(&points, labels, "demo").with_context(|| format!("{}: demo `{}`", file.display(), demo.info.id))
+}
+
+/// The registration cloud of the labelled test scene.
+///
+/// # Errors
+/// A scene with too few points.
+pub fn scene_cloud(scene: &Labelled) -> Result<Cloud> {
+    let labels = ClassProbabilities::new(
+        scene.classes.len(),
+        scene.probabilities.iter().map(|&v| f64::from(v)).collect(),
+        "scene",
+    )?;
+    Cloud::new(&scene.points, Some(labels), "scene").context("the test scene")
+}
+
+/// Ranks `demos` for the test `scene`; `no_prior` registers and scores without labels.
+///
+/// # Errors
+/// A demo whose labels do not fit the scene's classes, or a registration error.
+pub fn select(
+    scene: &Labelled,
+    demos: Vec<Demo>,
+    library: &Path,
+    config: &TransferConfig,
+    no_prior: bool,
+) -> Result<Selection> {
+    let start = Instant::now();
+    let params = config.rank_params(no_prior)?;
+    for demo in &demos {
+        if let Some((k, _)) = &demo.scene.cloud.probabilities
+            && *k != scene.classes.len()
+        {
+            bail!(
+                "demo `{}` in {} is labelled with {k} classes, the scene with {} ({}): they are of different tasks",
+                demo.info.id,
+                library.display(),
+                scene.classes.len(),
+                scene.classes.join("/")
+            );
+        }
+    }
+    let clouds = demos.iter().map(|d| demo_cloud(d, library)).collect::<Result<Vec<_>>>()?;
+    let target = Candidate::new(scene_cloud(scene)?, &params)?;
+    let ranking = rank_clouds(&target, &clouds, &params).context("ranking the demos")?;
+    let weights = &config.selection;
+    let ranked = ranking
+        .entries
+        .iter()
+        .map(|e| {
+            let bending = e.bending_forward + e.bending_backward.unwrap_or(0.0);
+            let appearance = if no_prior { None } else { e.appearance };
+            Ranked {
+                id: demos[e.source].info.id.clone(),
+                step: demos[e.source].info.step.clone(),
+                score: weights.bending_weight * bending + weights.appearance_weight * appearance.unwrap_or(0.0),
+                bending,
+                appearance,
+                exact: e.exact,
+            }
+        })
+        .collect();
+    let best = ranking.entries[0].source;
+    let demo = demos.into_iter().nth(best).context("the ranking's best demo")?;
+    Ok(Selection { ranking: ranked, demo, registration: ranking.best, seconds: start.elapsed().as_secs_f64() })
+}

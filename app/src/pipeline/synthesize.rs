@@ -1,0 +1,96 @@
+//! Scripted demonstrations recorded into the library: a scene is generated, seen and
+//! labelled as a demonstrator would see it, the scripted carry of its step is performed
+//! while the recorder samples the arms, and the demo is kept only when the rope ends in
+//! the configuration the step should produce.
+
+use std::path::PathBuf;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use anyhow::{Context, Result};
+use lfd_appearance::cnn::PatchNet;
+use lfd_demos::{DemoInfo, Library, Source};
+use lfd_robot::motion::LineParams;
+use lfd_robot::scene::rope::{Outcome, RopeStep};
+use lfd_robot::scene::{Task, generate};
+use lfd_robot::script::{CarryHeights, perform, plan, reachable_yaw};
+use lfd_robot::sim::{Simulator, Table};
+
+use super::observe::Observed;
+use super::perceive::{demo_scene, label_frame};
+use super::recorder::{Recorder, SAMPLE_HZ, arm_specs};
+
+/// The task name of rope demonstrations in the library.
+pub const ROPE_TASK: &str = "rope-overhand";
+
+/// Seconds the rope is left to settle after the carry, before the outcome is judged.
+pub const SETTLE_SECS: f64 = 1.0;
+
+/// What became of one scene.
+#[derive(Debug)]
+pub enum Attempt {
+    /// Kept: the demo's file.
+    Kept(PathBuf, Outcome),
+    /// Performed but the rope did not end as the step should: discarded.
+    WrongOutcome(Outcome),
+    /// Not performed: why (no scene, no plan, a missed grasp, an unreachable waypoint).
+    Skipped(String),
+}
+
+/// Generates the scene of `step` from `seed`, performs its scripted carry while
+/// recording, and keeps the demo in `library` when the outcome is right.
+///
+/// # Errors
+/// Simulator, model and library errors. Scenes that cannot be demonstrated are not
+/// errors but [`Attempt::Skipped`].
+pub fn demonstrate(
+    sim: &mut impl Simulator,
+    library: &Library,
+    model: &PatchNet,
+    step: RopeStep,
+    seed: u64,
+    table: &Table,
+) -> Result<Attempt> {
+    sim.reset()?;
+    let scene = match generate(sim, Task::Rope, &step.number().to_string(), seed, table) {
+        Ok(scene) => scene,
+        Err(lfd_robot::RobotError::Scene(why)) => return Ok(Attempt::Skipped(why)),
+        Err(e) => return Err(e.into()),
+    };
+    let line = sim.rope_centre_line()?.context("the scene has no rope")?;
+    let heights = CarryHeights::default();
+    let line_params = LineParams::default();
+    let Some(carry) =
+        plan(step, &line).into_iter().find(|c| reachable_yaw(sim, c, table, &heights, &line_params.ik).is_some())
+    else {
+        return Ok(Attempt::Skipped("no carry of this rope is in reach".into()));
+    };
+    let labelled = label_frame(&scene.frame, table, model)?;
+    let created_unix_ns = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
+    let info = DemoInfo {
+        id: format!("rope-step{}-seed{seed}", step.number()),
+        task: ROPE_TASK.into(),
+        step: step.number().to_string(),
+        created_unix_ns,
+        source: Source::Scripted,
+        notes: format!("scripted carry with the {} arm from scene seed {seed}", carry.arm.name()),
+    };
+    let writer = library.record(info, demo_scene(&scene.frame, &labelled), &arm_specs(sim.pr2()))?;
+    let mut recorded = Observed::new(sim, SAMPLE_HZ, Recorder::new(writer));
+    let performed = perform(&mut recorded, &carry, table, &heights, &line_params)
+        .and_then(|_| recorded.step((SETTLE_SECS / recorded.time_step_secs()) as usize));
+    let writer = recorded.into_observer().into_writer()?;
+    if let Err(e) = performed {
+        writer.discard()?;
+        return match e {
+            lfd_robot::RobotError::Python { .. } | lfd_robot::RobotError::PythonEnvironment { .. } => Err(e.into()),
+            other => Ok(Attempt::Skipped(other.to_string())),
+        };
+    }
+    let outcome = step.outcome(&sim.rope_centre_line()?.context("the rope vanished")?);
+    if outcome.success {
+        Ok(Attempt::Kept(writer.finish()?, outcome))
+    } else {
+        writer.discard()?;
+        Ok(Attempt::WrongOutcome(outcome))
+    }
+}

@@ -1,0 +1,273 @@
+//! Timed joint trajectories: straight-line tool paths turned into joint waypoints by IK,
+//! and playback of one or both arms' trajectories with their gripper events on any
+//! [`Simulator`].
+
+use nalgebra::Isometry3;
+
+use crate::error::RobotError;
+use crate::kinematics::IkParams;
+use crate::pr2::{Arm, max_opening_m};
+use crate::sim::{Held, Simulator};
+use crate::teleop::solve_tool_ik;
+
+/// A gripper event at a time of a trajectory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GripperEvent {
+    /// Open fully, releasing what is held.
+    Open,
+    /// Close, grasping what lies between the pads.
+    Close,
+}
+
+/// One arm's timed joint waypoints, with gripper events.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointTrajectory {
+    /// The arm.
+    pub arm: Arm,
+    /// Waypoint times, seconds from the start, non-decreasing.
+    pub times_secs: Vec<f64>,
+    /// Joint positions at each waypoint (7 each).
+    pub joints: Vec<Vec<f64>>,
+    /// Gripper events: time (seconds from the start) and what happens.
+    pub events: Vec<(f64, GripperEvent)>,
+}
+
+impl JointTrajectory {
+    /// The time of the last waypoint or event.
+    #[must_use]
+    pub fn duration_secs(&self) -> f64 {
+        let last = self.times_secs.last().copied().unwrap_or(0.0);
+        self.events.iter().map(|e| e.0).fold(last, f64::max)
+    }
+
+    /// Joint positions at `t`: linear between waypoints, held before the first and after
+    /// the last.
+    #[must_use]
+    pub fn at(&self, t: f64) -> Option<Vec<f64>> {
+        let (first, last) = (self.times_secs.first()?, self.times_secs.last()?);
+        if t <= *first {
+            return self.joints.first().cloned();
+        }
+        if t >= *last {
+            return self.joints.last().cloned();
+        }
+        let k = self.times_secs.partition_point(|&s| s <= t);
+        let (t0, t1) = (self.times_secs[k - 1], self.times_secs[k]);
+        let w = if t1 > t0 { (t - t0) / (t1 - t0) } else { 1.0 };
+        Some(self.joints[k - 1].iter().zip(&self.joints[k]).map(|(a, b)| a + w * (b - a)).collect())
+    }
+
+    /// The largest joint speed between waypoints as a fraction of the joint's limit
+    /// (`velocity_limits` per joint, rad/s).
+    #[must_use]
+    pub fn peak_speed_fraction(&self, velocity_limits: &[f64]) -> f64 {
+        self.times_secs
+            .windows(2)
+            .zip(self.joints.windows(2))
+            .map(|(t, q)| {
+                let dt = (t[1] - t[0]).max(1e-9);
+                q[0].iter()
+                    .zip(&q[1])
+                    .zip(velocity_limits)
+                    .map(|((a, b), v)| (b - a).abs() / dt / v.max(1e-3))
+                    .fold(0.0, f64::max)
+            })
+            .fold(0.0, f64::max)
+    }
+}
+
+/// What happened at a gripper event during [`play`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EventOutcome {
+    /// The arm.
+    pub arm: Arm,
+    /// Simulated time of the event, seconds from the start of the playback.
+    pub time_secs: f64,
+    /// The event.
+    pub event: GripperEvent,
+    /// What a close grasped (`None` for an empty grasp or an open).
+    pub held: Option<Held>,
+}
+
+/// Plays `trajectories` together: at every physics step each arm is commanded to its
+/// interpolated position, and gripper events fire at their times. Afterwards the
+/// simulation runs `settle_secs` more. Returns the events and what each close grasped.
+///
+/// # Errors
+/// [`RobotError::JointOutOfLimit`] when a waypoint leaves the arm's limits (before
+/// anything moves), or a simulator error.
+pub fn play(
+    sim: &mut impl Simulator,
+    trajectories: &[JointTrajectory],
+    settle_secs: f64,
+) -> Result<Vec<EventOutcome>, RobotError> {
+    for t in trajectories {
+        let chain = sim.pr2().arm(t.arm);
+        for q in &t.joints {
+            chain.check("trajectory waypoint", q, 1e-6)?;
+        }
+    }
+    let dt = sim.time_step_secs();
+    let duration = trajectories.iter().map(JointTrajectory::duration_secs).fold(0.0, f64::max);
+    let steps = (duration / dt).ceil() as usize + (settle_secs / dt).ceil() as usize;
+    let mut pending: Vec<(f64, Arm, GripperEvent)> =
+        trajectories.iter().flat_map(|t| t.events.iter().map(|&(time, e)| (time, t.arm, e))).collect();
+    pending.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut next_event = 0;
+    let mut outcomes = Vec::new();
+    for k in 0..=steps {
+        let t = k as f64 * dt;
+        while next_event < pending.len() && pending[next_event].0 <= t {
+            let (_, arm, event) = pending[next_event];
+            let held = match event {
+                GripperEvent::Open => {
+                    sim.command_gripper(arm, max_opening_m())?;
+                    None
+                }
+                GripperEvent::Close => sim.close_gripper(arm)?,
+            };
+            outcomes.push(EventOutcome { arm, time_secs: t, event, held });
+            next_event += 1;
+        }
+        for trajectory in trajectories {
+            if let Some(q) = trajectory.at(t) {
+                sim.command_arm(trajectory.arm, &q)?;
+            }
+        }
+        sim.step(1)?;
+    }
+    Ok(outcomes)
+}
+
+/// Joint waypoints that move the tool of `arm` from where `start` puts it along a
+/// straight line (positions linear, rotations by slerp) to `target`, at most `spacing_m`
+/// (and 0.1 rad) apart; each IK solve is seeded by the previous waypoint.
+///
+/// # Errors
+/// The IK errors of the first waypoint that cannot be reached, naming its position, or
+/// [`RobotError::Discontinuous`] where consecutive solutions jump (a branch change the
+/// path would sweep through).
+pub fn line_waypoints(
+    sim: &impl Simulator,
+    arm: Arm,
+    start: &[f64],
+    target: &Isometry3<f64>,
+    spacing_m: f64,
+    ik: &IkParams,
+) -> Result<Vec<Vec<f64>>, RobotError> {
+    let from = sim.pr2().tool_pose(arm, sim.torso_m(), start);
+    let distance = (target.translation.vector - from.translation.vector).norm();
+    let angle = from.rotation.angle_to(&target.rotation);
+    let n = ((distance / spacing_m.max(1e-3)).max(angle / 0.1).ceil() as usize).max(1);
+    let mut out = Vec::with_capacity(n);
+    let mut seed = start.to_vec();
+    for k in 1..=n {
+        let w = k as f64 / n as f64;
+        let pose = Isometry3::from_parts(
+            (from.translation.vector.lerp(&target.translation.vector, w)).into(),
+            from.rotation.try_slerp(&target.rotation, w, 1e-9).unwrap_or(target.rotation),
+        );
+        let q = solve_tool_ik(sim, arm, &pose, &seed, ik)
+            .map_err(|e| RobotError::Waypoint { position: pose.translation.vector.into(), reason: e.to_string() })?;
+        let jump = q.iter().zip(&seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        if jump > MAX_JOINT_STEP_RAD {
+            return Err(RobotError::Discontinuous { position: pose.translation.vector.into(), jump_rad: jump });
+        }
+        seed.clone_from(&q);
+        out.push(q);
+    }
+    Ok(out)
+}
+
+/// The largest joint change allowed between neighbouring waypoints of a path, radians.
+pub const MAX_JOINT_STEP_RAD: f64 = 0.6;
+
+/// Times for `waypoints` (after `start`) so that the tool moves with a smooth (cosine)
+/// speed profile along them, no joint faster than `speed_fraction` of its limit and the
+/// whole move no shorter than `min_duration_secs`. Returns the time of each waypoint
+/// from the start of the move.
+#[must_use]
+pub fn smooth_times(
+    start: &[f64],
+    waypoints: &[Vec<f64>],
+    velocity_limits: &[f64],
+    speed_fraction: f64,
+    min_duration_secs: f64,
+) -> Vec<f64> {
+    // Progress along the path by the slowest joint's share of each leg's time.
+    let mut leg_times = Vec::with_capacity(waypoints.len());
+    let mut previous = start;
+    for q in waypoints {
+        let leg = q
+            .iter()
+            .zip(previous)
+            .zip(velocity_limits)
+            .map(|((a, b), v)| (a - b).abs() / (v.max(1e-3) * speed_fraction))
+            .fold(0.0, f64::max);
+        leg_times.push(leg);
+        previous = q;
+    }
+    let total: f64 = leg_times.iter().sum();
+    // A cosine profile's peak speed is π/2 times its mean.
+    let duration = (total * std::f64::consts::FRAC_PI_2).max(min_duration_secs);
+    let mut progress = 0.0;
+    leg_times
+        .iter()
+        .map(|leg| {
+            progress += leg;
+            let s = if total > 0.0 { progress / total } else { 1.0 };
+            // Inverse of s = (1 - cos πτ)/2.
+            duration * (1.0 - 2.0 * s).clamp(-1.0, 1.0).acos() / std::f64::consts::PI
+        })
+        .collect()
+}
+
+/// How straight-line tool moves go.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LineParams {
+    /// Largest distance between IK waypoints, metres.
+    pub spacing_m: f64,
+    /// Fraction of each joint's velocity limit used at the peak of a move.
+    pub speed_fraction: f64,
+    /// Shortest duration of a move, seconds.
+    pub min_duration_secs: f64,
+    /// Time given to the joints to settle after a move, seconds.
+    pub settle_secs: f64,
+    /// IK settings.
+    pub ik: IkParams,
+}
+
+impl Default for LineParams {
+    fn default() -> Self {
+        Self {
+            spacing_m: 0.01,
+            speed_fraction: 0.3,
+            min_duration_secs: 0.3,
+            settle_secs: 0.15,
+            ik: IkParams::default(),
+        }
+    }
+}
+
+/// Moves the tool of `arm` along a straight line to `target` with a smooth speed profile.
+/// Returns the simulated seconds taken.
+///
+/// # Errors
+/// As [`line_waypoints`] (nothing moves then), or a simulator error.
+pub fn move_tool_line(
+    sim: &mut impl Simulator,
+    arm: Arm,
+    target: &Isometry3<f64>,
+    params: &LineParams,
+) -> Result<f64, RobotError> {
+    let start = sim.arm_joints(arm)?;
+    let joints = line_waypoints(sim, arm, &start, target, params.spacing_m, &params.ik)?;
+    let limits: Vec<f64> = sim.pr2().arm(arm).joints.iter().map(|j| j.velocity_limit).collect();
+    let mut times_secs = vec![0.0];
+    times_secs.extend(smooth_times(&start, &joints, &limits, params.speed_fraction, params.min_duration_secs));
+    let mut all = vec![start];
+    all.extend(joints);
+    let t0 = sim.time_secs();
+    play(sim, &[JointTrajectory { arm, times_secs, joints: all, events: Vec::new() }], params.settle_secs)?;
+    Ok(sim.time_secs() - t0)
+}

@@ -1,0 +1,147 @@
+//! End to end, headless: scripted demos synthesised into a library, a transfer to a new
+//! scene executed on the PR2 in PyBullet, its outcome and its Rerun recording; and the
+//! transfer's refusals.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use lfd_demos::{ArmSample, ArmSpec, Camera, Cloud, DemoInfo, Library, Pose, Scene, Source};
+use serde_json::Value;
+
+fn lfd(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lfd")).args(args).output().expect("running lfd")
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+/// Every file of the library with its bytes.
+fn snapshot(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).expect("listing the library") {
+            let path = entry.expect("a directory entry").path();
+            if path.is_dir() {
+                stack.push(path);
+            } else {
+                out.insert(path.clone(), std::fs::read(&path).expect("reading a library file"));
+            }
+        }
+    }
+    out
+}
+
+fn venv_bin(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../.venv/bin").join(name)
+}
+
+#[test]
+fn synthesized_demos_transfer_to_a_new_scene_and_the_recording_verifies() {
+    let dir = tempfile::tempdir().unwrap();
+    let library = dir.path().join("library");
+    let lib = library.to_str().unwrap();
+    let o = lfd(&["demos", "synthesize", "--library", lib, "--step", "2", "--count", "2"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("step 2: 2 demos kept"), "{}", text(&o));
+    let before = snapshot(&library);
+    assert_eq!(before.keys().filter(|p| p.extension().is_some_and(|e| e == "mcap")).count(), 2);
+
+    let rrd = dir.path().join("transfer.rrd");
+    let o = lfd(&["transfer", "--generate", "rope:2:1", "--library", lib, "--save", rrd.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let report: Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    assert_eq!(report["ranking"].as_array().map(Vec::len), Some(2), "{report}");
+    assert!(report["chosen"].as_str().is_some_and(|id| id.starts_with("rope-step2-")), "{report}");
+    assert_eq!(report["outcome"]["goal"], "OUUO");
+    assert_eq!(report["outcome"]["success"], true, "{report}");
+    assert!(report["ranking"][0]["appearance"].as_f64().is_some(), "the prior is on by default: {report}");
+
+    let verify = Command::new(venv_bin("rerun")).args(["rrd", "verify"]).arg(&rrd).output().expect("rerun rrd verify");
+    assert!(verify.status.success(), "rerun rrd verify: {}", text(&verify));
+    assert_eq!(snapshot(&library), before, "a transfer changed the library");
+
+    // Without the prior the ranking carries no appearance term.
+    let o = lfd(&["transfer", "--generate", "rope:2:1", "--library", lib, "--no-prior", "--json"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let report: Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    assert!(report["ranking"][0]["appearance"].is_null(), "{report}");
+}
+
+/// A library with one step-1 demo whose gripper path runs 2 m above the table.
+fn library_with_an_unreachable_demo(root: &Path) {
+    let library = Library::new(root);
+    let points: Vec<[f32; 3]> = (0..40).map(|i| [0.6, -0.45 + 0.025 * i as f32, 0.707]).collect();
+    let scene = Scene {
+        camera: Camera { width: 8, height: 6, fx: 5.0, fy: 5.0, cx: 3.5, cy: 2.5, world_from_camera: Pose::IDENTITY },
+        rgb: vec![0; 144],
+        depth_m: vec![1.0; 48],
+        cloud: Cloud {
+            rgb: vec![[230, 200, 140]; points.len()],
+            pixels: vec![[1, 1]; points.len()],
+            probabilities: Some((4, points.iter().flat_map(|_| [0.1, 0.1, 0.7, 0.1]).collect())),
+            points,
+        },
+    };
+    let info = DemoInfo {
+        id: "too-high".into(),
+        task: "rope-overhand".into(),
+        step: "1".into(),
+        created_unix_ns: 1_765_700_000_000_000_000,
+        source: Source::Imported,
+        notes: "test".into(),
+    };
+    let joints: Vec<String> = (0..7).map(|k| format!("j{k}")).collect();
+    let arms = [ArmSpec { arm: "left".into(), joint_names: joints }];
+    let mut w = library.record(info, scene, &arms).expect("recording");
+    for k in 0..10u64 {
+        let pose = Pose { translation: [0.6, 0.1 * k as f64, 2.7], rotation_xyzw: [0.0, 0.0, 0.0, 1.0] };
+        let sample = ArmSample {
+            time_ns: k * 50_000_000,
+            world_from_tool: pose,
+            gripper_m: 0.08,
+            joints: vec![0.1 * k as f64; 7],
+        };
+        w.push("left", sample).expect("a sample");
+    }
+    w.finish().expect("finishing");
+    library.entries().expect("indexing");
+}
+
+#[test]
+fn transfer_refuses_what_it_cannot_do() {
+    let dir = tempfile::tempdir().unwrap();
+    let empty = dir.path().join("empty");
+    let o = lfd(&["transfer", "--generate", "rope:1:3", "--library", empty.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("has no demos of task `rope-overhand` step 1"), "{}", text(&o));
+
+    let towel = dir.path().join("towel");
+    let o =
+        lfd(&["scene", "generate", "--task", "towel", "--step", "1", "--seed", "1", "--out", towel.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = lfd(&["transfer", "--scene", towel.to_str().unwrap(), "--library", empty.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).contains("field `task`: a rope scene expected"), "{}", text(&o));
+
+    let o =
+        lfd(&["transfer", "--generate", "rope:1:3", "--library", empty.to_str().unwrap(), "--connect", "127.0.0.1:9"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).contains("--connect 127.0.0.1:9: no Rerun viewer is listening there"), "{}", text(&o));
+
+    let o = lfd(&["transfer", "--generate", "rope:4:1", "--library", empty.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).contains("rope step `4`"), "{}", text(&o));
+
+    let high = dir.path().join("high");
+    library_with_an_unreachable_demo(&high);
+    let before = snapshot(&high);
+    let o = lfd(&["transfer", "--generate", "rope:1:3", "--library", high.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let message = text(&o);
+    assert!(message.contains("transferring demo `too-high`: nothing was executed"), "{message}");
+    assert!(message.contains("is unreachable"), "{message}");
+    assert_eq!(snapshot(&high), before, "a refused transfer changed the library");
+}
