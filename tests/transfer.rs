@@ -70,10 +70,12 @@ fn synthesized_demos_transfer_to_a_new_scene_and_the_recording_verifies() {
     assert!(report["ranking"][0]["appearance"].is_null(), "{report}");
 }
 
-/// A library with one step-1 demo whose gripper path runs 2 m above the table.
+/// A library with one step-1 demo whose gripper path runs 1.5 m in front of the robot,
+/// just above the table.
 fn library_with_an_unreachable_demo(root: &Path) {
     let library = Library::new(root);
-    let points: Vec<[f32; 3]> = (0..40).map(|i| [0.6, -0.45 + 0.025 * i as f32, 0.707]).collect();
+    let points: Vec<[f32; 3]> =
+        (0..40).map(|i| [0.6 + 0.03 * (i % 2) as f32, -0.45 + 0.025 * i as f32, 0.707]).collect();
     let scene = Scene {
         camera: Camera { width: 8, height: 6, fx: 5.0, fy: 5.0, cx: 3.5, cy: 2.5, world_from_camera: Pose::IDENTITY },
         rgb: vec![0; 144],
@@ -97,7 +99,7 @@ fn library_with_an_unreachable_demo(root: &Path) {
     let arms = [ArmSpec { arm: "left".into(), joint_names: joints }];
     let mut w = library.record(info, scene, &arms).expect("recording");
     for k in 0..10u64 {
-        let pose = Pose { translation: [0.6, 0.1 * k as f64, 2.7], rotation_xyzw: [0.0, 0.0, 0.0, 1.0] };
+        let pose = Pose { translation: [1.5, 0.05 * k as f64, 0.75], rotation_xyzw: [0.0, 0.0, 0.0, 1.0] };
         let sample = ArmSample {
             time_ns: k * 50_000_000,
             world_from_tool: pose,
