@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use lfd_demos::{ArmSample, ArmSpec, Camera, Cloud, DemoInfo, Library, Pose, Scene, Source};
 use serde_json::Value;
 
 fn lfd(args: &[&str]) -> Output {
@@ -69,6 +70,48 @@ fn synthesized_demos_transfer_to_a_new_scene_and_the_recording_verifies() {
     assert!(report["ranking"][0]["appearance"].is_null(), "{report}");
 }
 
+/// A library with one step-1 demo whose gripper path runs just above the table 3 m to the
+/// robot's left, beyond either arm's reach wherever the warp takes it.
+fn library_with_an_unreachable_demo(root: &Path) {
+    let library = Library::new(root);
+    let points: Vec<[f32; 3]> =
+        (0..40).map(|i| [0.6 + 0.03 * (i % 2) as f32, -0.45 + 0.025 * i as f32, 0.707]).collect();
+    let scene = Scene {
+        camera: Camera { width: 8, height: 6, fx: 5.0, fy: 5.0, cx: 3.5, cy: 2.5, world_from_camera: Pose::IDENTITY },
+        rgb: vec![0; 144],
+        depth_m: vec![1.0; 48],
+        cloud: Cloud {
+            rgb: vec![[230, 200, 140]; points.len()],
+            pixels: vec![[1, 1]; points.len()],
+            probabilities: Some((4, points.iter().flat_map(|_| [0.1, 0.1, 0.7, 0.1]).collect())),
+            points,
+        },
+    };
+    let info = DemoInfo {
+        id: "out-of-reach".into(),
+        task: "rope-overhand".into(),
+        step: "1".into(),
+        created_unix_ns: 1_765_700_000_000_000_000,
+        source: Source::Imported,
+        notes: "test".into(),
+    };
+    let joints: Vec<String> = (0..7).map(|k| format!("j{k}")).collect();
+    let arms = [ArmSpec { arm: "left".into(), joint_names: joints }];
+    let mut w = library.record(info, scene, &arms).expect("recording");
+    for k in 0..10u64 {
+        let pose = Pose { translation: [0.6, 3.0 + 0.05 * k as f64, 0.75], rotation_xyzw: [0.0, 0.0, 0.0, 1.0] };
+        let sample = ArmSample {
+            time_ns: k * 50_000_000,
+            world_from_tool: pose,
+            gripper_m: 0.08,
+            joints: vec![0.1 * k as f64; 7],
+        };
+        w.push("left", sample).expect("a sample");
+    }
+    w.finish().expect("finishing");
+    library.entries().expect("indexing");
+}
+
 #[test]
 fn transfer_refuses_what_it_cannot_do() {
     let dir = tempfile::tempdir().unwrap();
@@ -93,4 +136,14 @@ fn transfer_refuses_what_it_cannot_do() {
     let o = lfd(&["transfer", "--generate", "rope:4:1", "--library", empty.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o).contains("rope step `4`"), "{}", text(&o));
+
+    let high = dir.path().join("high");
+    library_with_an_unreachable_demo(&high);
+    let before = snapshot(&high);
+    let o = lfd(&["transfer", "--generate", "rope:1:3", "--library", high.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let message = text(&o);
+    assert!(message.contains("transferring demo `out-of-reach`: nothing was executed"), "{message}");
+    assert!(message.contains("is unreachable"), "{message}");
+    assert_eq!(snapshot(&high), before, "a refused transfer changed the library");
 }

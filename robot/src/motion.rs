@@ -139,14 +139,43 @@ pub fn play(
     Ok(outcomes)
 }
 
-/// Joint waypoints that move the tool of `arm` from where `start` puts it along a
-/// straight line (positions linear, rotations by slerp) to `target`, at most `spacing_m`
-/// (and 0.1 rad) apart; each IK solve is seeded by the previous waypoint.
+/// Joint positions that put the tool of `arm` at each of `poses` in turn, each IK solve
+/// seeded by the previous solution (the first by `start`). With `from_start`, the first
+/// solution must also lie near `start`.
 ///
 /// # Errors
-/// The IK errors of the first waypoint that cannot be reached, naming its position, or
-/// [`RobotError::Discontinuous`] where consecutive solutions jump (a branch change the
-/// path would sweep through).
+/// The index of the first pose that fails and why: its IK error, or
+/// [`RobotError::Discontinuous`] where a joint would jump more than
+/// [`MAX_JOINT_STEP_RAD`] from the previous solution (an IK branch change the path would
+/// sweep through).
+pub fn follow_poses<'p>(
+    sim: &impl Simulator,
+    arm: Arm,
+    start: &[f64],
+    poses: impl IntoIterator<Item = &'p Isometry3<f64>>,
+    from_start: bool,
+    ik: &IkParams,
+) -> Result<Vec<Vec<f64>>, (usize, RobotError)> {
+    let mut out: Vec<Vec<f64>> = Vec::new();
+    for (i, pose) in poses.into_iter().enumerate() {
+        let seed = out.last().map_or(start, Vec::as_slice);
+        let q = solve_tool_ik(sim, arm, pose, seed, ik).map_err(|e| (i, e))?;
+        let jump = q.iter().zip(seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        if (i > 0 || from_start) && jump > MAX_JOINT_STEP_RAD {
+            return Err((i, RobotError::Discontinuous { position: pose.translation.vector.into(), jump_rad: jump }));
+        }
+        out.push(q);
+    }
+    Ok(out)
+}
+
+/// Joint waypoints that move the tool of `arm` from where `start` puts it along a
+/// straight line (positions linear, rotations by slerp) to `target`, at most `spacing_m`
+/// (and 0.1 rad) apart.
+///
+/// # Errors
+/// [`RobotError::Waypoint`] for the first waypoint IK cannot reach, naming its position,
+/// or [`RobotError::Discontinuous`] (see [`follow_poses`]).
 pub fn line_waypoints(
     sim: &impl Simulator,
     arm: Arm,
@@ -159,24 +188,19 @@ pub fn line_waypoints(
     let distance = (target.translation.vector - from.translation.vector).norm();
     let angle = from.rotation.angle_to(&target.rotation);
     let n = ((distance / spacing_m.max(1e-3)).max(angle / 0.1).ceil() as usize).max(1);
-    let mut out = Vec::with_capacity(n);
-    let mut seed = start.to_vec();
-    for k in 1..=n {
-        let w = k as f64 / n as f64;
-        let pose = Isometry3::from_parts(
-            (from.translation.vector.lerp(&target.translation.vector, w)).into(),
-            from.rotation.try_slerp(&target.rotation, w, 1e-9).unwrap_or(target.rotation),
-        );
-        let q = solve_tool_ik(sim, arm, &pose, &seed, ik)
-            .map_err(|e| RobotError::Waypoint { position: pose.translation.vector.into(), reason: e.to_string() })?;
-        let jump = q.iter().zip(&seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        if jump > MAX_JOINT_STEP_RAD {
-            return Err(RobotError::Discontinuous { position: pose.translation.vector.into(), jump_rad: jump });
-        }
-        seed.clone_from(&q);
-        out.push(q);
-    }
-    Ok(out)
+    let poses: Vec<Isometry3<f64>> = (1..=n)
+        .map(|k| {
+            let w = k as f64 / n as f64;
+            Isometry3::from_parts(
+                (from.translation.vector.lerp(&target.translation.vector, w)).into(),
+                from.rotation.try_slerp(&target.rotation, w, 1e-9).unwrap_or(target.rotation),
+            )
+        })
+        .collect();
+    follow_poses(sim, arm, start, &poses, true, ik).map_err(|(i, e)| match e {
+        RobotError::Discontinuous { .. } => e,
+        other => RobotError::Waypoint { position: poses[i].translation.vector.into(), reason: other.to_string() },
+    })
 }
 
 /// The largest joint change allowed between neighbouring waypoints of a path, radians.

@@ -9,7 +9,6 @@ use lfd_demos::Library;
 use lfd_robot::pr2::Pr2;
 use lfd_robot::sim::WorldConfig;
 use lfd_robot::sim::pybullet::PyBullet;
-use serde_json::json;
 
 use super::demos::library_root;
 use super::synthesize::{ROPE_MODEL, SCRIPTED_STEPS};
@@ -34,6 +33,17 @@ pub struct TransferArgs {
     pub json: bool,
 }
 
+/// Transfers of one step with or without the prior.
+#[derive(Debug, Default, serde::Serialize)]
+struct Row {
+    step: u32,
+    prior: bool,
+    scenes: u64,
+    success: u64,
+    refused: u64,
+    selection_median_s: Option<f64>,
+}
+
 /// Runs `lfd bench transfer`.
 ///
 /// # Errors
@@ -46,48 +56,45 @@ pub fn run(args: &TransferArgs) -> Result<()> {
     let mut sim = PyBullet::new(Pr2::builtin()?, WorldConfig::default()).context("starting the simulator")?;
     let mut rows = Vec::new();
     for step in SCRIPTED_STEPS {
-        for no_prior in [false, true] {
-            let (mut success, mut refused, mut selection) = (0, 0, Vec::new());
+        for prior in [true, false] {
+            let mut row = Row { step: step.number(), prior, scenes: args.scenes, ..Row::default() };
+            let mut selection = Vec::new();
             for seed in args.seed..args.seed + args.scenes {
                 let scene = TestScene::Generate { step, seed };
-                match transfer(&mut sim, &scene, &library, &model, &config, no_prior, &viz) {
+                match transfer(&mut sim, &scene, &library, &model, &config, !prior, &viz) {
                     Ok(report) => {
-                        success += usize::from(report.outcome.success);
+                        row.success += u64::from(report.outcome.success);
                         selection.push(report.selection_seconds);
                     }
                     Err(e) => {
-                        refused += 1;
+                        row.refused += 1;
                         eprintln!(
                             "step {} seed {seed}{}: {e:#}",
                             step.number(),
-                            if no_prior { " (no prior)" } else { "" }
+                            if prior { "" } else { " (no prior)" }
                         );
                     }
                 }
             }
             selection.sort_by(f64::total_cmp);
-            let median = selection.get(selection.len() / 2).copied().unwrap_or(f64::NAN);
-            rows.push(json!({
-                "step": step.number(), "prior": !no_prior, "scenes": args.scenes, "success": success,
-                "refused": refused, "success_rate": success as f64 / args.scenes as f64,
-                "selection_median_s": median,
-            }));
+            row.selection_median_s = selection.get(selection.len() / 2).copied();
+            rows.push(row);
         }
     }
     let demos = library.entries()?.0.len();
     if args.json {
-        println!("{}", json!({ "library_demos": demos, "rows": rows }));
+        println!("{}", serde_json::json!({ "library_demos": demos, "rows": rows }));
     } else {
         println!("transfer success over {} scenes per step, library of {demos} demos:", args.scenes);
         for r in &rows {
             println!(
-                "  step {} {:<13} {:>3}/{} succeeded ({} refused), selection median {:.3} s",
-                r["step"],
-                if r["prior"] == true { "with prior" } else { "without prior" },
-                r["success"],
-                r["scenes"],
-                r["refused"],
-                r["selection_median_s"].as_f64().unwrap_or(f64::NAN)
+                "  step {} {:<13} {:>3}/{} succeeded ({} refused), selection median {}",
+                r.step,
+                if r.prior { "with prior" } else { "without prior" },
+                r.success,
+                r.scenes,
+                r.refused,
+                r.selection_median_s.map_or_else(|| "-".into(), |s| format!("{s:.3} s"))
             );
         }
     }

@@ -106,6 +106,9 @@ pub fn print_report(report: &Report) {
             if r.exact { "" } else { "  (screening)" }
         );
     }
+    if report.empty_grasps > 0 {
+        println!("{} of the gripper closes found no rope between the pads", report.empty_grasps);
+    }
     let o = &report.outcome;
     println!(
         "transferred {} (x{:.2} of its speed), {:.1} s simulated: rope `{}`, goal `{}`, knot determinant {}: {}",

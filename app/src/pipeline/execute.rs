@@ -4,19 +4,19 @@
 //! IK under the joint limits, timed, and played on the simulator with the demo's
 //! gripper events.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use lfd_demos::model::CLOSED_BELOW_M;
-use lfd_demos::{ArmTrajectory, Demo, Pose};
+use lfd_demos::{ArmTrajectory, Demo};
 use lfd_registration::Tps;
 use lfd_registration::warp::warp_pose;
-use lfd_robot::IkParams;
-use lfd_robot::motion::{GripperEvent, JointTrajectory, MAX_JOINT_STEP_RAD, smooth_times};
+use lfd_robot::motion::{GripperEvent, JointTrajectory, follow_poses, smooth_times};
 use lfd_robot::pr2::Arm;
 use lfd_robot::sim::Simulator;
-use lfd_robot::teleop::solve_tool_ik;
-use nalgebra::{Isometry3, Matrix4, Quaternion, Translation3, UnitQuaternion};
+use lfd_robot::{IkParams, RobotError};
+use nalgebra::{Isometry3, Matrix4, Translation3, UnitQuaternion};
 
 use super::config::ExecutionConfig;
+use super::pose::isometry;
 
 /// An arm's demo and warped tool poses.
 #[derive(Debug, Clone)]
@@ -90,44 +90,43 @@ pub fn plan(
         };
         let samples = &trajectory.samples[first..=last];
         let demo_poses: Vec<Isometry3<f64>> = samples.iter().map(|s| isometry(&s.world_from_tool)).collect();
-        let mut warped = Vec::with_capacity(demo_poses.len());
-        let mut joints = Vec::with_capacity(demo_poses.len());
-        let mut seed = sim.arm_joints(arm)?;
-        for (i, (sample, pose)) in samples.iter().zip(&demo_poses).enumerate() {
-            let w = warp_pose(f, &pose.to_homogeneous(), i)?;
-            let target = isometry_of_matrix(&w);
-            let where_ = || {
-                format!(
-                    "{} arm, {}, t = {:.2} s: warped tool pose at ({:.3}, {:.3}, {:.3}) m",
-                    arm.name(),
-                    segment_at(sample.time_ns),
-                    sample.time_ns as f64 * 1e-9,
-                    target.translation.x,
-                    target.translation.y,
-                    target.translation.z
-                )
-            };
-            let q =
-                solve_tool_ik(sim, arm, &target, &seed, ik).with_context(|| format!("{} is unreachable", where_()))?;
-            let jump = q.iter().zip(&seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-            if i > 0 && jump > MAX_JOINT_STEP_RAD {
-                bail!("{}: a joint would jump {jump:.2} rad from the previous pose", where_());
-            }
-            seed.clone_from(&q);
-            joints.push(q);
-            warped.push(target);
-        }
+        let warped = demo_poses
+            .iter()
+            .enumerate()
+            .map(|(i, pose)| Ok(isometry_of_matrix(&warp_pose(f, &pose.to_homogeneous(), i)?)))
+            .collect::<Result<Vec<_>>>()?;
         let start = sim.arm_joints(arm)?;
+        let joints = follow_poses(sim, arm, &start, &warped, false, ik).map_err(|(i, e)| {
+            let (sample, target) = (&samples[i], warped[i].translation);
+            let what = if matches!(e, RobotError::Discontinuous { .. }) {
+                "would make a joint jump"
+            } else {
+                "is unreachable"
+            };
+            anyhow::anyhow!(
+                "{} arm, {}, t = {:.2} s: warped tool pose at ({:.3}, {:.3}, {:.3}) m {what}: {e}",
+                arm.name(),
+                segment_at(sample.time_ns),
+                sample.time_ns as f64 * 1e-9,
+                target.x,
+                target.y,
+                target.z
+            )
+        })?;
         let limits: Vec<f64> = sim.pr2().arm(arm).joints.iter().map(|j| j.velocity_limit).collect();
         let lead_in = smooth_times(&start, &joints[..1], &limits, config.max_speed_fraction, config.lead_in_secs)[0];
-        let t0 = samples[0].time_ns;
+        let (t0, t_end) = (samples[0].time_ns, samples[samples.len() - 1].time_ns);
         let demo_times: Vec<f64> = samples.iter().map(|s| (s.time_ns - t0) as f64 * 1e-9).collect();
         let mut times_secs = vec![0.0];
         times_secs.extend(demo_times.iter().map(|t| lead_in + t));
         let mut all = vec![start];
         all.extend(joints);
-        let events =
-            gripper_events(trajectory).into_iter().map(|(t, e)| (lead_in + (t - t0) as f64 * 1e-9, e)).collect();
+        // Gripper events of the manipulation; any at the rest are not part of it.
+        let events = gripper_events(trajectory)
+            .into_iter()
+            .filter(|(t, _)| (t0..=t_end).contains(t))
+            .map(|(t, e)| (lead_in + (t - t0) as f64 * 1e-9, e))
+            .collect();
         trajectories.push(JointTrajectory { arm, times_secs, joints: all, events });
         arms.push(WarpedArm { arm, demo: demo_poses, warped });
     }
@@ -185,16 +184,6 @@ fn gripper_events(trajectory: &ArmTrajectory) -> Vec<(u64, GripperEvent)> {
             }
         })
         .collect()
-}
-
-/// A demo-file pose as a transform.
-#[must_use]
-pub fn isometry(pose: &Pose) -> Isometry3<f64> {
-    let [x, y, z, w] = pose.rotation_xyzw;
-    Isometry3::from_parts(
-        Translation3::from(pose.translation),
-        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
-    )
 }
 
 fn isometry_of_matrix(m: &Matrix4<f64>) -> Isometry3<f64> {

@@ -6,6 +6,7 @@ pub mod config;
 pub mod execute;
 pub mod observe;
 pub mod perceive;
+pub mod pose;
 pub mod recorder;
 pub mod select;
 pub mod synthesize;

@@ -10,7 +10,7 @@ use lfd_demos::{Camera, Cloud, Scene};
 use lfd_robot::camera::CameraFrame;
 use lfd_robot::sim::Table;
 
-use super::recorder::pose_of;
+use super::pose::pose_of;
 
 /// A preprocessed cloud with class probabilities.
 #[derive(Debug, Clone, PartialEq)]

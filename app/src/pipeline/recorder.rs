@@ -2,13 +2,13 @@
 //! gripper opening, joints) into a demo library's streaming writer.
 
 use lfd_demos::write::{ArmSpec, DemoWriter};
-use lfd_demos::{ArmSample, DemoError, Pose};
+use lfd_demos::{ArmSample, DemoError};
 use lfd_robot::RobotError;
 use lfd_robot::pr2::{Arm, Pr2};
 use lfd_robot::sim::Simulator;
-use nalgebra::Isometry3;
 
 use super::observe::Observer;
+use super::pose::pose_of;
 
 /// Arm samples per simulated second.
 pub const SAMPLE_HZ: f64 = 20.0;
@@ -83,11 +83,4 @@ pub fn arm_sample(sim: &impl Simulator, arm: Arm, time_ns: u64) -> Result<ArmSam
     let joints = sim.arm_joints(arm)?;
     let pose = sim.pr2().tool_pose(arm, sim.torso_m(), &joints);
     Ok(ArmSample { time_ns, world_from_tool: pose_of(&pose), gripper_m: sim.gripper_opening(arm)?, joints })
-}
-
-/// A demo-file pose of a transform.
-#[must_use]
-pub fn pose_of(iso: &Isometry3<f64>) -> Pose {
-    let q = iso.rotation.quaternion();
-    Pose { translation: iso.translation.vector.into(), rotation_xyzw: [q.i, q.j, q.k, q.w] }
 }

@@ -2,7 +2,7 @@
 //! test scene with TPS-RPM and the appearance prior, and ranked by the configured
 //! combination of bending cost and appearance mismatch (paper section VI).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
@@ -43,11 +43,20 @@ pub struct Selection {
     pub seconds: f64,
 }
 
+/// A candidate demo and its file.
+#[derive(Debug)]
+pub struct CandidateDemo {
+    /// The file it was read from.
+    pub path: PathBuf,
+    /// The demo.
+    pub demo: Demo,
+}
+
 /// The demos of `task` (and `step`, when given) in `library`.
 ///
 /// # Errors
 /// An unreadable library, a demo file that fails to read (named), or no candidate.
-pub fn candidates(library: &Library, task: &str, step: Option<&str>) -> Result<Vec<Demo>> {
+pub fn candidates(library: &Library, task: &str, step: Option<&str>) -> Result<Vec<CandidateDemo>> {
     let (entries, unreadable) = library.entries()?;
     if let Some(bad) = unreadable.first() {
         bail!("{}: {} (run `lfd demos check`)", bad.path.display(), bad.error);
@@ -62,7 +71,14 @@ pub fn candidates(library: &Library, task: &str, step: Option<&str>) -> Result<V
             entries.len()
         );
     }
-    chosen.par_iter().map(|e| read_demo(&library.absolute(e)).map_err(anyhow::Error::from)).collect()
+    chosen
+        .par_iter()
+        .map(|e| {
+            let path = library.absolute(e);
+            let demo = read_demo(&path)?;
+            Ok(CandidateDemo { path, demo })
+        })
+        .collect()
 }
 
 /// The registration cloud of a demo's scene (with its labels when it has them).
@@ -98,27 +114,26 @@ pub fn scene_cloud(scene: &Labelled) -> Result<Cloud> {
 /// A demo whose labels do not fit the scene's classes, or a registration error.
 pub fn select(
     scene: &Labelled,
-    demos: Vec<Demo>,
-    library: &Path,
+    demos: Vec<CandidateDemo>,
     config: &TransferConfig,
     no_prior: bool,
 ) -> Result<Selection> {
     let start = Instant::now();
     let params = config.rank_params(no_prior)?;
-    for demo in &demos {
-        if let Some((k, _)) = &demo.scene.cloud.probabilities
+    for c in &demos {
+        if let Some((k, _)) = &c.demo.scene.cloud.probabilities
             && *k != scene.classes.len()
         {
             bail!(
-                "demo `{}` in {} is labelled with {k} classes, the scene with {} ({}): they are of different tasks",
-                demo.info.id,
-                library.display(),
+                "{}: demo `{}` is labelled with {k} classes, the scene with {} ({}): they are of different tasks",
+                c.path.display(),
+                c.demo.info.id,
                 scene.classes.len(),
                 scene.classes.join("/")
             );
         }
     }
-    let clouds = demos.iter().map(|d| demo_cloud(d, library)).collect::<Result<Vec<_>>>()?;
+    let clouds = demos.iter().map(|c| demo_cloud(&c.demo, &c.path)).collect::<Result<Vec<_>>>()?;
     let target = Candidate::new(scene_cloud(scene)?, &params)?;
     let ranking = rank_clouds(&target, &clouds, &params).context("ranking the demos")?;
     let weights = &config.selection;
@@ -129,8 +144,8 @@ pub fn select(
             let bending = e.bending_forward + e.bending_backward.unwrap_or(0.0);
             let appearance = if no_prior { None } else { e.appearance };
             Ranked {
-                id: demos[e.source].info.id.clone(),
-                step: demos[e.source].info.step.clone(),
+                id: demos[e.source].demo.info.id.clone(),
+                step: demos[e.source].demo.info.step.clone(),
                 score: weights.bending_weight * bending + weights.appearance_weight * appearance.unwrap_or(0.0),
                 bending,
                 appearance,
@@ -139,6 +154,6 @@ pub fn select(
         })
         .collect();
     let best = ranking.entries[0].source;
-    let demo = demos.into_iter().nth(best).context("the ranking's best demo")?;
+    let demo = demos.into_iter().nth(best).context("the ranking's best demo")?.demo;
     Ok(Selection { ranking: ranked, demo, registration: ranking.best, seconds: start.elapsed().as_secs_f64() })
 }

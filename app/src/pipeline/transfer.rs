@@ -9,7 +9,7 @@ use anyhow::{Context, Result, bail};
 use lfd_appearance::cnn::PatchNet;
 use lfd_demos::Library;
 use lfd_robot::IkParams;
-use lfd_robot::motion::play;
+use lfd_robot::motion::{GripperEvent, play};
 use lfd_robot::scene::rope::{Outcome, RopeStep};
 use lfd_robot::scene::{Task, generate};
 use lfd_robot::sim::{RopeSpec, Simulator, Table};
@@ -59,6 +59,8 @@ pub struct Report {
     pub slowdown: f64,
     /// Simulated seconds of execution.
     pub execution_sim_seconds: f64,
+    /// Gripper closes that found nothing between the pads.
+    pub empty_grasps: usize,
     /// The rope after the transfer.
     pub outcome: Outcome,
     /// Wall-clock seconds of the whole transfer.
@@ -95,12 +97,12 @@ pub fn transfer(
     };
     let frame = sim.capture()?;
     let labelled = label_frame(&frame, &table, model)?;
-    if labelled.classes.len() != model.info.classes.len() || labelled.points.is_empty() {
-        bail!("nothing on the table was seen");
+    if labelled.points.is_empty() {
+        bail!("the camera sees nothing on the table");
     }
     viz.scene(&labelled);
     let demos = candidates(library, ROPE_TASK, Some(&step.number().to_string()))?;
-    let selection = select(&labelled, demos, library.root(), config, no_prior)?;
+    let selection = select(&labelled, demos, config, no_prior)?;
     viz.ranking(&selection.ranking);
     viz.demo_cloud(&selection.demo, &selection.registration.forward);
     let ik = IkParams { position_tolerance_m: 1e-3, rotation_tolerance_rad: 1e-2, ..IkParams::default() };
@@ -109,7 +111,8 @@ pub fn transfer(
     viz.trajectories(&planned);
     let t0 = sim.time_secs();
     let mut watched = Observed::new(sim, WORLD_HZ, viz.world());
-    play(&mut watched, &planned.trajectories, config.execution.settle_secs)?;
+    let events = play(&mut watched, &planned.trajectories, config.execution.settle_secs)?;
+    let empty_grasps = events.iter().filter(|e| e.event == GripperEvent::Close && e.held.is_none()).count();
     for t in &planned.trajectories {
         home(&mut watched, t.arm, &MotionParams::default())?;
     }
@@ -135,6 +138,7 @@ pub fn transfer(
         selection_seconds: selection.seconds,
         slowdown: planned.slowdown,
         execution_sim_seconds: sim.time_secs() - t0,
+        empty_grasps,
         outcome,
         seconds: start.elapsed().as_secs_f64(),
     })
