@@ -1,6 +1,6 @@
 //! Trajectory warping: gripper poses mapped through a registration's `f`.
 
-use nalgebra::{Matrix3, Matrix4, Rotation3, Vector3};
+use nalgebra::{Matrix3, Matrix4, Rotation3, Unit, Vector3};
 
 use crate::error::RegistrationError;
 use crate::tps::Tps;
@@ -27,6 +27,33 @@ pub fn nearest_rotation(m: &Matrix3<f64>) -> Rotation3<f64> {
 /// [`RegistrationError::InvalidParameter`] when its last row is not `[0 0 0 1]` or its
 /// rotation block is not a rotation (to 1e-6).
 pub fn warp_pose(f: &Tps, pose: &Matrix4<f64>, index: usize) -> Result<Matrix4<f64>, RegistrationError> {
+    let (rotation, p) = checked_parts(pose, index)?;
+    Ok(assemble(&nearest_rotation(&(f.jacobian(&p) * rotation)), &f.eval(&p)))
+}
+
+/// [`warp_pose`] for scenes lying on a support surface with unit `normal` (a table):
+/// orientations go through the part of `J_f` along the surface, and the normal is kept,
+/// `J' = P J P + n nᵀ` with `P = I - n nᵀ`. Clouds on a surface determine how `f` bends
+/// along it but not its derivative across it, which can tip a gripper over; with `J'` a
+/// gripper pointing along the normal keeps pointing along it and turns only about it.
+///
+/// # Errors
+/// As [`warp_pose`].
+pub fn warp_pose_on_plane(
+    f: &Tps,
+    pose: &Matrix4<f64>,
+    index: usize,
+    normal: &Unit<Vector3<f64>>,
+) -> Result<Matrix4<f64>, RegistrationError> {
+    let (rotation, p) = checked_parts(pose, index)?;
+    let n = normal.into_inner();
+    let along = Matrix3::identity() - n * n.transpose();
+    let jacobian = along * f.jacobian(&p) * along + n * n.transpose();
+    Ok(assemble(&nearest_rotation(&(jacobian * rotation)), &f.eval(&p)))
+}
+
+/// The rotation block and position of a checked pose.
+fn checked_parts(pose: &Matrix4<f64>, index: usize) -> Result<(Matrix3<f64>, [f64; 3]), RegistrationError> {
     if pose.iter().any(|v| !v.is_finite()) {
         return Err(RegistrationError::NotFinite { what: "pose", index });
     }
@@ -46,15 +73,16 @@ pub fn warp_pose(f: &Tps, pose: &Matrix4<f64>, index: usize) -> Result<Matrix4<f
             expected: "an orthonormal rotation block with det +1 (the value is the pose's index)",
         });
     }
-    let p = [pose[(0, 3)], pose[(1, 3)], pose[(2, 3)]];
-    let q = f.eval(&p);
-    let r = nearest_rotation(&(f.jacobian(&p) * rotation));
+    Ok((rotation, [pose[(0, 3)], pose[(1, 3)], pose[(2, 3)]]))
+}
+
+fn assemble(r: &Rotation3<f64>, q: &[f64; 3]) -> Matrix4<f64> {
     let mut out = Matrix4::identity();
     out.fixed_view_mut::<3, 3>(0, 0).copy_from(r.matrix());
     out[(0, 3)] = q[0];
     out[(1, 3)] = q[1];
     out[(2, 3)] = q[2];
-    Ok(out)
+    out
 }
 
 /// [`warp_pose`] for every pose of a trajectory.
@@ -91,6 +119,29 @@ mod tests {
         let expected_r = rot.matrix() * pose.fixed_view::<3, 3>(0, 0);
         assert!((out.fixed_view::<3, 3>(0, 0) - expected_r).amax() < 1e-12);
         assert!((out[(0, 3)] - (rot.matrix()[(0, 0)] * 0.5 + 0.1)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn on_a_plane_a_gripper_pointing_along_the_normal_only_turns_about_it() {
+        // A map that turns about z and also shears z by x and y: the full Jacobian tips
+        // a downward-pointing gripper, the planar one keeps it pointing down.
+        let turn = Rotation3::from_euler_angles(0.0, 0.0, 0.9);
+        let mut linear = *turn.matrix();
+        linear[(2, 0)] = 0.8;
+        linear[(2, 1)] = -0.5;
+        let f = Tps::affine(linear, Vector3::new(0.1, 0.0, 0.0));
+        let down = Rotation3::from_euler_angles(0.0, std::f64::consts::FRAC_PI_2, 0.0);
+        let mut pose = Matrix4::identity();
+        pose.fixed_view_mut::<3, 3>(0, 0).copy_from(down.matrix());
+        let x_axis = |m: &Matrix4<f64>| m.fixed_view::<3, 1>(0, 0).into_owned();
+        let tipped = warp_pose(&f, &pose, 0).expect("warp");
+        assert!(x_axis(&tipped).angle(&-Vector3::z()) > 0.2);
+        let planar = warp_pose_on_plane(&f, &pose, 0, &Vector3::z_axis()).expect("warp");
+        assert!(x_axis(&planar).angle(&-Vector3::z()) < 1e-12);
+        // ...and its turn about the normal is the map's.
+        let expected = turn * down;
+        assert!((planar.fixed_view::<3, 3>(0, 0) - expected.matrix()).amax() < 1e-9);
+        assert_eq!(planar.fixed_view::<3, 1>(0, 3), tipped.fixed_view::<3, 1>(0, 3));
     }
 
     #[test]

@@ -152,6 +152,13 @@ pub fn pointing_down() -> UnitQuaternion<f64> {
     UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2)
 }
 
+/// The same grasp with the gripper turned half way about its approach axis (tool x): the
+/// PR2's two fingers are alike, so both close on the same thing.
+#[must_use]
+pub fn turned_gripper(world_from_tool: &Isometry3<f64>) -> Isometry3<f64> {
+    world_from_tool * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+}
+
 /// Movable joints of a PR2 arm, shoulder pan to wrist roll.
 pub const ARM_JOINTS: usize = 7;
 

@@ -106,6 +106,9 @@ pub fn print_report(report: &Report) {
             if r.exact { "" } else { "  (screening)" }
         );
     }
+    for r in &report.refused {
+        println!("{r}");
+    }
     if report.empty_grasps > 0 {
         println!("{} of the gripper closes found no rope between the pads", report.empty_grasps);
     }

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use lfd_registration::{RankParams, RpmParams, Similarity};
+use lfd_robot::IkParams;
 use serde::{Deserialize, Serialize};
 
 /// Everything `lfd transfer` can be told.
@@ -63,11 +64,41 @@ pub struct ExecutionConfig {
     pub lead_in_secs: f64,
     /// Seconds the world runs after the trajectory before the outcome is judged.
     pub settle_secs: f64,
+    /// A demo's manipulation is its stretch with the tool within this height above the
+    /// table, metres; it is warped and followed, the moves to and from it are planned.
+    pub manipulation_height_m: f64,
+    /// How many of the best-ranked demos are tried, in order, until one's warped
+    /// trajectory can be followed.
+    pub candidates: usize,
+    /// How close IK must bring the tool to each warped pose: position, metres.
+    pub position_tolerance_m: f64,
+    /// ...and rotation, radians.
+    pub rotation_tolerance_rad: f64,
 }
 
 impl Default for ExecutionConfig {
     fn default() -> Self {
-        Self { max_speed_fraction: 0.8, lead_in_secs: 1.0, settle_secs: 1.0 }
+        Self {
+            max_speed_fraction: 0.8,
+            lead_in_secs: 1.0,
+            settle_secs: 1.0,
+            manipulation_height_m: 0.12,
+            candidates: 3,
+            position_tolerance_m: 2e-3,
+            rotation_tolerance_rad: 0.05,
+        }
+    }
+}
+
+impl ExecutionConfig {
+    /// The IK settings of following warped poses.
+    #[must_use]
+    pub fn ik(&self) -> IkParams {
+        IkParams {
+            position_tolerance_m: self.position_tolerance_m,
+            rotation_tolerance_rad: self.rotation_tolerance_rad,
+            ..IkParams::default()
+        }
     }
 }
 
@@ -100,13 +131,20 @@ impl TransferConfig {
             ),
             ("execution.lead_in_secs", e.lead_in_secs, e.lead_in_secs > 0.0),
             ("execution.settle_secs", e.settle_secs, e.settle_secs >= 0.0),
+            ("execution.manipulation_height_m", e.manipulation_height_m, e.manipulation_height_m > 0.0),
+            ("execution.position_tolerance_m", e.position_tolerance_m, e.position_tolerance_m > 0.0),
+            ("execution.rotation_tolerance_rad", e.rotation_tolerance_rad, e.rotation_tolerance_rad > 0.0),
         ] {
             if !(value.is_finite() && ok) {
                 bail!("field `{field}`: {value} is out of range");
             }
         }
-        if s.top_k == 0 || s.turns == 0 {
-            bail!("fields `selection.top_k` and `selection.turns`: at least 1 expected");
+        for (field, value) in
+            [("selection.top_k", s.top_k), ("selection.turns", s.turns), ("execution.candidates", e.candidates)]
+        {
+            if value == 0 {
+                bail!("field `{field}`: at least 1 expected");
+            }
         }
         self.similarity()?;
         Ok(())

@@ -8,12 +8,12 @@ use anyhow::{Result, bail};
 use lfd_demos::model::CLOSED_BELOW_M;
 use lfd_demos::{ArmTrajectory, Demo};
 use lfd_registration::Tps;
-use lfd_registration::warp::warp_pose;
+use lfd_registration::warp::warp_pose_on_plane;
+use lfd_robot::RobotError;
 use lfd_robot::motion::{GripperEvent, JointTrajectory, follow_poses, smooth_times};
-use lfd_robot::pr2::Arm;
+use lfd_robot::pr2::{Arm, turned_gripper};
 use lfd_robot::sim::Simulator;
-use lfd_robot::{IkParams, RobotError};
-use nalgebra::{Isometry3, Matrix4, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Matrix4, Translation3, UnitQuaternion, Vector3};
 
 use super::config::ExecutionConfig;
 use super::pose::isometry;
@@ -40,10 +40,6 @@ pub struct Plan {
     pub slowdown: f64,
 }
 
-/// Tool heights above the table top up to which a demo's samples are manipulation (and
-/// warped), metres; above it the arm is moving to or from its rest.
-pub const MANIPULATION_HEIGHT_M: f64 = 0.2;
-
 /// An arm counts as still when no joint strays farther than this from its first sample
 /// and its gripper neither opens nor closes, radians.
 const STILL_RAD: f64 = 0.01;
@@ -51,19 +47,14 @@ const STILL_RAD: f64 = 0.01;
 /// Plans the transfer of `demo` by the warp `f` for the robot as it stands in `sim`, over
 /// a table whose top is at `table_top_m`: each moving arm's manipulation (its samples
 /// near the table, with the gripper events among them) is warped and solved by IK, with a
-/// lead-in from the arm's joints now.
+/// lead-in from the arm's joints now. A demo that moves one arm is performed by the other
+/// when the warped poses are out of the demo arm's reach.
 ///
 /// # Errors
 /// A warped pose the arm cannot reach (named by segment, time and position) or that
 /// would make a joint jump; nothing is executed then.
-pub fn plan(
-    sim: &impl Simulator,
-    demo: &Demo,
-    f: &Tps,
-    table_top_m: f64,
-    config: &ExecutionConfig,
-    ik: &IkParams,
-) -> Result<Plan> {
+pub fn plan(sim: &impl Simulator, demo: &Demo, f: &Tps, table_top_m: f64, config: &ExecutionConfig) -> Result<Plan> {
+    let ik = &config.ik();
     let segments = demo.segments();
     let segment_at = |t_ns: u64| {
         segments
@@ -71,18 +62,22 @@ pub fn plan(
             .position(|s| t_ns >= s.start_ns && t_ns <= s.end_ns)
             .map_or_else(String::new, |k| format!("segment {} ({})", k + 1, segments[k].starts_with))
     };
-    let mut arms = Vec::new();
-    let mut trajectories = Vec::new();
+    let mut moving = Vec::new();
     for trajectory in &demo.arms {
         let Some(arm) = Arm::named(&trajectory.arm) else {
             bail!("demo `{}`: arm `{}`: left or right expected", demo.info.id, trajectory.arm);
         };
-        if is_still(trajectory) {
-            continue;
+        if !is_still(trajectory) {
+            moving.push((arm, trajectory));
         }
+    }
+    let mut arms = Vec::new();
+    let mut trajectories = Vec::new();
+    for &(arm, trajectory) in &moving {
         // The manipulation: from the first to the last sample near the table. The moves
         // from and back to the arm's rest are free-space motions, planned, not warped.
-        let near = |s: &lfd_demos::ArmSample| s.world_from_tool.translation[2] < table_top_m + MANIPULATION_HEIGHT_M;
+        let near =
+            |s: &lfd_demos::ArmSample| s.world_from_tool.translation[2] < table_top_m + config.manipulation_height_m;
         let (Some(first), Some(last)) =
             (trajectory.samples.iter().position(near), trajectory.samples.iter().rposition(near))
         else {
@@ -93,27 +88,45 @@ pub fn plan(
         let warped = demo_poses
             .iter()
             .enumerate()
-            .map(|(i, pose)| Ok(isometry_of_matrix(&warp_pose(f, &pose.to_homogeneous(), i)?)))
+            .map(|(i, pose)| {
+                Ok(isometry_of_matrix(&warp_pose_on_plane(f, &pose.to_homogeneous(), i, &Vector3::z_axis())?))
+            })
             .collect::<Result<Vec<_>>>()?;
-        let start = sim.arm_joints(arm)?;
-        let joints = follow_poses(sim, arm, &start, &warped, false, ik).map_err(|(i, e)| {
-            let (sample, target) = (&samples[i], warped[i].translation);
-            let what = if matches!(e, RobotError::Discontinuous { .. }) {
-                "would make a joint jump"
-            } else {
-                "is unreachable"
-            };
-            anyhow::anyhow!(
-                "{} arm, {}, t = {:.2} s: warped tool pose at ({:.3}, {:.3}, {:.3}) m {what}: {e}",
-                arm.name(),
-                segment_at(sample.time_ns),
-                sample.time_ns as f64 * 1e-9,
-                target.x,
-                target.y,
-                target.z
-            )
-        })?;
-        let limits: Vec<f64> = sim.pr2().arm(arm).joints.iter().map(|j| j.velocity_limit).collect();
+        // A one-arm demo may be performed by either arm: the warp can carry its poses to
+        // the side of the table the other arm reaches.
+        // And the fingers are alike: the gripper may close turned half way round.
+        let arms_to_try = if moving.len() == 1 { vec![arm, arm.other()] } else { vec![arm] };
+        let turned: Vec<Isometry3<f64>> = warped.iter().map(turned_gripper).collect();
+        let mut solved = None;
+        let mut refusals = Vec::new();
+        for (by, poses) in arms_to_try.iter().flat_map(|&a| [(a, &warped), (a, &turned)]) {
+            let start = sim.arm_joints(by)?;
+            match follow_poses(sim, by, &start, poses, false, ik) {
+                Ok(joints) => {
+                    solved = Some((by, start, joints, poses.clone()));
+                    break;
+                }
+                Err((i, e)) => {
+                    let (sample, target) = (&samples[i], warped[i].translation);
+                    let what = if matches!(e, RobotError::Discontinuous { .. }) {
+                        "would make a joint jump"
+                    } else {
+                        "is unreachable"
+                    };
+                    refusals.push(format!(
+                        "{} arm, {}, t = {:.2} s: warped tool pose at ({:.3}, {:.3}, {:.3}) m {what}: {e}",
+                        by.name(),
+                        segment_at(sample.time_ns),
+                        sample.time_ns as f64 * 1e-9,
+                        target.x,
+                        target.y,
+                        target.z
+                    ));
+                }
+            }
+        }
+        let Some((by, start, joints, warped)) = solved else { bail!("{}", refusals.join("; and with the ")) };
+        let limits: Vec<f64> = sim.pr2().arm(by).joints.iter().map(|j| j.velocity_limit).collect();
         let lead_in = smooth_times(&start, &joints[..1], &limits, config.max_speed_fraction, config.lead_in_secs)[0];
         let (t0, t_end) = (samples[0].time_ns, samples[samples.len() - 1].time_ns);
         let demo_times: Vec<f64> = samples.iter().map(|s| (s.time_ns - t0) as f64 * 1e-9).collect();
@@ -127,8 +140,8 @@ pub fn plan(
             .filter(|(t, _)| (t0..=t_end).contains(t))
             .map(|(t, e)| (lead_in + (t - t0) as f64 * 1e-9, e))
             .collect();
-        trajectories.push(JointTrajectory { arm, times_secs, joints: all, events });
-        arms.push(WarpedArm { arm, demo: demo_poses, warped });
+        trajectories.push(JointTrajectory { arm: by, times_secs, joints: all, events });
+        arms.push(WarpedArm { arm: by, demo: demo_poses, warped });
     }
     if trajectories.is_empty() {
         bail!("demo `{}`: no arm moves", demo.info.id);

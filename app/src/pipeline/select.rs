@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use lfd_demos::{Demo, Library, read_demo};
-use lfd_registration::{Candidate, ClassProbabilities, Cloud, Registration, rank_clouds};
+use lfd_registration::{Candidate, ClassProbabilities, Cloud, Registration, RpmParams, rank_clouds, register};
 use rayon::prelude::*;
 
 use super::config::TransferConfig;
@@ -35,12 +35,29 @@ pub struct Ranked {
 pub struct Selection {
     /// Best first.
     pub ranking: Vec<Ranked>,
-    /// The chosen demo.
-    pub demo: Demo,
-    /// Its registration to the test scene (`forward`: demo to scene).
-    pub registration: Registration,
+    /// The demos in the order of the ranking.
+    pub demos: Vec<Demo>,
+    /// The registration of the best demo to the test scene (`forward`: demo to scene).
+    pub best: Registration,
     /// Seconds spent registering and ranking.
     pub seconds: f64,
+    /// The clouds of the demos, in the order of the ranking, and of the scene.
+    clouds: Vec<Cloud>,
+    target: Cloud,
+    params: RpmParams,
+}
+
+impl Selection {
+    /// The exact registration of the `k`-th ranked demo to the scene.
+    ///
+    /// # Errors
+    /// A registration error.
+    pub fn registration(&self, k: usize) -> Result<Registration> {
+        if k == 0 {
+            return Ok(self.best.clone());
+        }
+        Ok(register(&self.clouds[k], &self.target, &self.params)?)
+    }
 }
 
 /// A candidate demo and its file.
@@ -153,7 +170,18 @@ pub fn select(
             }
         })
         .collect();
-    let best = ranking.entries[0].source;
-    let demo = demos.into_iter().nth(best).context("the ranking's best demo")?.demo;
-    Ok(Selection { ranking: ranked, demo, registration: ranking.best, seconds: start.elapsed().as_secs_f64() })
+    let order: Vec<usize> = ranking.entries.iter().map(|e| e.source).collect();
+    let mut demos: Vec<Option<Demo>> = demos.into_iter().map(|c| Some(c.demo)).collect();
+    let mut clouds: Vec<Option<Cloud>> = clouds.into_iter().map(Some).collect();
+    let demos = order.iter().filter_map(|&i| demos[i].take()).collect();
+    let clouds = order.iter().filter_map(|&i| clouds[i].take()).collect();
+    Ok(Selection {
+        ranking: ranked,
+        demos,
+        best: ranking.best,
+        seconds: start.elapsed().as_secs_f64(),
+        clouds,
+        target: target.cloud().clone(),
+        params: params.exact,
+    })
 }

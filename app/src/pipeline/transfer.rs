@@ -8,7 +8,6 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use lfd_appearance::cnn::PatchNet;
 use lfd_demos::Library;
-use lfd_robot::IkParams;
 use lfd_robot::motion::{GripperEvent, play};
 use lfd_robot::scene::rope::{Outcome, RopeStep};
 use lfd_robot::scene::{Task, generate};
@@ -53,6 +52,8 @@ pub struct Report {
     pub ranking: Vec<Ranked>,
     /// The chosen demo.
     pub chosen: String,
+    /// Better-ranked demos whose warped trajectory could not be followed, and why.
+    pub refused: Vec<String>,
     /// Seconds spent selecting (registering and ranking every candidate).
     pub selection_seconds: f64,
     /// How much slower than demonstrated the warped trajectory ran.
@@ -104,10 +105,23 @@ pub fn transfer(
     let demos = candidates(library, ROPE_TASK, Some(&step.number().to_string()))?;
     let selection = select(&labelled, demos, config, no_prior)?;
     viz.ranking(&selection.ranking);
-    viz.demo_cloud(&selection.demo, &selection.registration.forward);
-    let ik = IkParams { position_tolerance_m: 1e-3, rotation_tolerance_rad: 1e-2, ..IkParams::default() };
-    let planned = plan(sim, &selection.demo, &selection.registration.forward, table.top_z_m, &config.execution, &ik)
-        .with_context(|| format!("transferring demo `{}`: nothing was executed", selection.demo.info.id))?;
+    // The best-ranked demo whose warped trajectory the robot can follow.
+    let mut refused = Vec::new();
+    let mut chosen = None;
+    for (k, demo) in selection.demos.iter().enumerate().take(config.execution.candidates) {
+        let registration = selection.registration(k)?;
+        match plan(sim, demo, &registration.forward, table.top_z_m, &config.execution) {
+            Ok(planned) => {
+                chosen = Some((demo, registration, planned));
+                break;
+            }
+            Err(e) => refused.push(format!("transferring demo `{}`: nothing was executed: {e:#}", demo.info.id)),
+        }
+    }
+    let Some((demo, registration, planned)) = chosen else {
+        bail!("{}", refused.join("\n"));
+    };
+    viz.demo_cloud(demo, &registration.forward);
     viz.trajectories(&planned);
     let t0 = sim.time_secs();
     let mut watched = Observed::new(sim, WORLD_HZ, viz.world());
@@ -133,7 +147,8 @@ pub fn transfer(
     viz.flush();
     Ok(Report {
         step: step.number(),
-        chosen: selection.demo.info.id.clone(),
+        chosen: demo.info.id.clone(),
+        refused,
         ranking: selection.ranking,
         selection_seconds: selection.seconds,
         slowdown: planned.slowdown,
