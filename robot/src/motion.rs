@@ -295,3 +295,49 @@ pub fn move_tool_line(
     play(sim, &[JointTrajectory { arm, times_secs, joints: all, events: Vec::new() }], params.settle_secs)?;
     Ok(sim.time_secs() - t0)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn trajectory() -> JointTrajectory {
+        JointTrajectory {
+            arm: Arm::Left,
+            times_secs: vec![0.0, 1.0, 3.0],
+            joints: vec![vec![0.0; 7], vec![1.0; 7], vec![-1.0; 7]],
+            events: vec![(3.5, GripperEvent::Open)],
+        }
+    }
+
+    #[test]
+    fn trajectories_interpolate_between_waypoints_and_hold_at_the_ends() {
+        let t = trajectory();
+        assert_eq!(t.at(-1.0).unwrap(), vec![0.0; 7]);
+        assert!((t.at(0.25).unwrap()[3] - 0.25).abs() < 1e-12);
+        assert!((t.at(2.0).unwrap()[0] - 0.0).abs() < 1e-12);
+        assert_eq!(t.at(9.0).unwrap(), vec![-1.0; 7]);
+        assert!((t.duration_secs() - 3.5).abs() < 1e-12, "the last event counts");
+        // 1 rad/s then 1 rad/s against limits of 2 rad/s.
+        assert!((t.peak_speed_fraction(&[2.0; 7]) - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn smooth_times_rise_to_the_duration_the_speed_limits_allow() {
+        let start = vec![0.0; 7];
+        let waypoints: Vec<Vec<f64>> = (1..=10).map(|k| vec![0.1 * f64::from(k); 7]).collect();
+        let limits = [1.0; 7];
+        let times = smooth_times(&start, &waypoints, &limits, 0.5, 0.1);
+        assert!(times.windows(2).all(|w| w[1] > w[0]));
+        // 1 rad at 0.5 rad/s is 2 s at constant speed; a cosine profile takes π/2 times that.
+        assert!((times[9] - std::f64::consts::PI).abs() < 1e-9, "{}", times[9]);
+        let mut all = vec![0.0];
+        all.extend(&times);
+        let mut joints = vec![start];
+        joints.extend(waypoints);
+        let t = JointTrajectory { arm: Arm::Left, times_secs: all, joints, events: Vec::new() };
+        assert!(t.peak_speed_fraction(&limits) <= 0.5 + 0.02, "{}", t.peak_speed_fraction(&limits));
+        // A move too short for its floor takes the floor.
+        let short = smooth_times(&[0.0; 7], &[vec![1e-4; 7]], &limits, 0.5, 0.3);
+        assert!((short[0] - 0.3).abs() < 1e-12);
+    }
+}

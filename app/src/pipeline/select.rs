@@ -3,7 +3,6 @@
 //! combination of bending cost and appearance mismatch (paper section VI).
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use lfd_demos::{Demo, Library, read_demo};
@@ -39,8 +38,6 @@ pub struct Selection {
     pub demos: Vec<Demo>,
     /// The registration of the best demo to the test scene (`forward`: demo to scene).
     pub best: Registration,
-    /// Seconds spent registering and ranking.
-    pub seconds: f64,
     /// The clouds of the demos, in the order of the ranking, and of the scene.
     clouds: Vec<Cloud>,
     target: Cloud,
@@ -135,7 +132,6 @@ pub fn select(
     config: &TransferConfig,
     no_prior: bool,
 ) -> Result<Selection> {
-    let start = Instant::now();
     let params = config.rank_params(no_prior)?;
     for c in &demos {
         if let Some((k, _)) = &c.demo.scene.cloud.probabilities
@@ -179,7 +175,6 @@ pub fn select(
         ranking: ranked,
         demos,
         best: ranking.best,
-        seconds: start.elapsed().as_secs_f64(),
         clouds,
         target: target.cloud().clone(),
         params: params.exact,

@@ -54,7 +54,7 @@ pub struct Report {
     pub chosen: String,
     /// Better-ranked demos whose warped trajectory could not be followed, and why.
     pub refused: Vec<String>,
-    /// Seconds spent selecting (registering and ranking every candidate).
+    /// Seconds spent selecting: reading every candidate demo, registering and ranking.
     pub selection_seconds: f64,
     /// How much slower than demonstrated the warped trajectory ran.
     pub slowdown: f64,
@@ -102,8 +102,10 @@ pub fn transfer(
         bail!("the camera sees nothing on the table");
     }
     viz.scene(&labelled);
+    let selecting = Instant::now();
     let demos = candidates(library, ROPE_TASK, Some(&step.number().to_string()))?;
     let selection = select(&labelled, demos, config, no_prior)?;
+    let selection_seconds = selecting.elapsed().as_secs_f64();
     viz.ranking(&selection.ranking);
     // The best-ranked demo whose warped trajectory the robot can follow.
     let mut refused = Vec::new();
@@ -150,7 +152,7 @@ pub fn transfer(
         chosen: demo.info.id.clone(),
         refused,
         ranking: selection.ranking,
-        selection_seconds: selection.seconds,
+        selection_seconds,
         slowdown: planned.slowdown,
         execution_sim_seconds: sim.time_secs() - t0,
         empty_grasps,
