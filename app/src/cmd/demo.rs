@@ -77,6 +77,9 @@ pub fn run(args: &Args) -> Result<()> {
     let scene = TestScene::Generate { step, seed: args.seed };
     let report = transfer(&mut sim, &scene, &library, &model, &TransferConfig::default(), false, &viz)?;
     print_report(&report);
-    println!("Rerun recording: {}  (view it with: .venv/bin/rerun {})", args.save.display(), args.save.display());
+    // The project's environment has the viewer that matches the recording's format.
+    let venv_rerun = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.venv/bin/rerun"));
+    let viewer = if venv_rerun.is_file() { venv_rerun.display().to_string() } else { "rerun".into() };
+    println!("Rerun recording: {}  (view it with: {viewer} {})", args.save.display(), args.save.display());
     Ok(())
 }
