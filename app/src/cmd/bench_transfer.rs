@@ -7,6 +7,7 @@ use anyhow::{Context, Result};
 use lfd_appearance::cnn::PatchNet;
 use lfd_demos::Library;
 use lfd_robot::pr2::Pr2;
+use lfd_robot::scene::rope::RopeStep;
 use lfd_robot::sim::WorldConfig;
 use lfd_robot::sim::pybullet::PyBullet;
 
@@ -25,6 +26,9 @@ pub struct TransferArgs {
     /// Test scenes per step.
     #[arg(long, default_value_t = 10)]
     pub scenes: u64,
+    /// Only this step (1 or 2); both when absent.
+    #[arg(long)]
+    pub step: Option<u32>,
     /// Seed of the first test scene (library scenes start at 100000).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -54,8 +58,12 @@ pub fn run(args: &TransferArgs) -> Result<()> {
     let config = TransferConfig::default();
     let viz = Viz::open(&Sink::Off)?;
     let mut sim = PyBullet::new(Pr2::builtin()?, WorldConfig::default()).context("starting the simulator")?;
+    let steps = match args.step {
+        Some(n) => vec![RopeStep::from_number(n)?],
+        None => SCRIPTED_STEPS.to_vec(),
+    };
     let mut rows = Vec::new();
-    for step in SCRIPTED_STEPS {
+    for step in steps {
         for prior in [true, false] {
             let mut row = Row { step: step.number(), prior, scenes: args.scenes, ..Row::default() };
             let mut selection = Vec::new();

@@ -75,6 +75,8 @@ pub fn run(library: &Library, args: &Args) -> Result<Vec<(RopeStep, usize)>> {
                 .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
         bar.set_message(step.number().to_string());
+        // A hidden bar (no terminal) prints nothing: then the lines go to stderr alone.
+        let say = |line: String| if bar.is_hidden() { eprintln!("{line}") } else { bar.println(line) };
         let (mut kept, mut wrong, mut skipped) = (0, 0, 0);
         // Seeds of different steps do not overlap.
         let first = args.seed + k as u64 * tries as u64;
@@ -86,18 +88,18 @@ pub fn run(library: &Library, args: &Args) -> Result<Vec<(RopeStep, usize)>> {
                 Attempt::Kept(path, outcome) => {
                     kept += 1;
                     bar.inc(1);
-                    bar.println(format!("seed {seed}: kept {} (`{}`)", path.display(), outcome.pattern));
+                    say(format!("seed {seed}: kept {} (`{}`)", path.display(), outcome.pattern));
                 }
                 Attempt::WrongOutcome(outcome) => {
                     wrong += 1;
-                    bar.println(format!(
+                    say(format!(
                         "seed {seed}: discarded, the rope ended `{}` (goal `{}`)",
                         outcome.pattern, outcome.goal
                     ));
                 }
                 Attempt::Skipped(why) => {
                     skipped += 1;
-                    bar.println(format!("seed {seed}: not demonstrated: {why}"));
+                    say(format!("seed {seed}: not demonstrated: {why}"));
                 }
             }
         }
