@@ -144,7 +144,9 @@ pub fn overhand_knot(spec: &RopeSpec, table: &Table, rng: &mut impl Rng) -> Opti
     (0..200).find_map(|_| knotted_layout(spec, table, range, false, &overhand(), rng))
 }
 
-/// Where ropes are laid out: the part of the table both arms reach (x, y in metres).
+/// Where ropes are laid out (x, y in metres). With the torso at 0.2 m the arms reach a
+/// gripper pointing down 10 cm above the table up to x ≈ 0.72 m; ropes by the far edge
+/// can need grasps beyond that, which transfer then refuses.
 pub const WORKSPACE_M: [[f64; 2]; 2] = [[0.42, 0.82], [-0.45, 0.45]];
 
 /// A rope centre line (links + 1 points, resting on the table) in the configuration
