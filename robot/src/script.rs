@@ -57,8 +57,11 @@ impl Default for CarryHeights {
 
 /// Lateral distance of the detour past the crossed strand, metres.
 const OUTSIDE_M: f64 = 0.09;
-/// How far beyond the crossed strand the carried point is laid down, metres.
-const BEYOND_M: f64 = 0.07;
+/// How far beyond the crossed strand the carried point is laid down, metres. Step 2 on
+/// the scenes of seeds 5000-5019 and 6000-6019: 29 of 31 performed carries right at
+/// 5 cm, 17 of 31 at 7 cm, none of 15 at 11 cm (seeds 5000-5019 only); step 1 is alike
+/// at 5 and 7 cm (13 of 15 and 12 of 14, seeds 5000-5019).
+const BEYOND_M: f64 = 0.05;
 /// Step 1: arc length from the carried end to where it crosses the rope, metres.
 const LOOP_LENGTH_M: f64 = 0.45;
 /// Points closer than this (arc length) to a crossing are not aimed at, metres.

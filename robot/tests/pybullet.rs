@@ -163,7 +163,7 @@ fn scripted_carries_make_a_loop_and_lay_the_end_over_it() {
     let (heights, line) = (CarryHeights::default(), LineParams::default());
     for step in [RopeStep::NoCrossing, RopeStep::Loop] {
         let (mut performed, mut succeeded) = (0, 0);
-        for seed in 1000..1006 {
+        for seed in 1000..1008 {
             sim.reset().unwrap();
             generate(&mut sim, Task::Rope, &step.number().to_string(), seed, &table).unwrap();
             let rope = sim.rope_centre_line().unwrap().unwrap();
@@ -181,7 +181,7 @@ fn scripted_carries_make_a_loop_and_lay_the_end_over_it() {
             eprintln!("step {} seed {seed}: `{}` (goal `{}`)", step.number(), outcome.pattern, outcome.goal);
         }
         eprintln!("step {}: {succeeded} of {performed} carries succeeded", step.number());
-        assert!(performed >= 3, "step {}: only {performed} of 6 scenes had a carry in reach", step.number());
+        assert!(performed >= 4, "step {}: only {performed} of 8 scenes had a carry in reach", step.number());
         assert!(succeeded * 5 >= performed * 4, "step {}: {succeeded} of {performed} carries succeeded", step.number());
     }
 }
