@@ -79,7 +79,7 @@ pub fn run(args: &Args) -> Result<()> {
     print_report(&report);
     // The project's environment has the viewer that matches the recording's format.
     let venv_rerun = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.venv/bin/rerun"));
-    let viewer = if venv_rerun.is_file() { venv_rerun.display().to_string() } else { "rerun".into() };
+    let viewer = std::fs::canonicalize(&venv_rerun).map_or_else(|_| "rerun".into(), |p| p.display().to_string());
     println!("Rerun recording: {}  (view it with: {viewer} {})", args.save.display(), args.save.display());
     Ok(())
 }
