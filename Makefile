@@ -19,9 +19,10 @@ PY := $(VENV)/bin/python
 
 all: build
 
-## setup: the Python environment (.venv, cached) and the shared build directory
+## setup: the Python environment (.venv, cached), tmux, and the shared build directory
 setup:
 	@scripts/setup-venv.sh
+	@scripts/setup-tools.sh
 	@mkdir -p "$(CARGO_TARGET_DIR)"
 	@if [ -L target ] || [ ! -e target ]; then ln -sfn "$(CARGO_TARGET_DIR)" target; fi
 

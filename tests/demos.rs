@@ -39,6 +39,7 @@ fn record(library: &Library, id: &str, task: &str, samples: u64) {
         created_unix_ns: 1_765_700_000_000_000_000,
         source: Source::Teleop,
         notes: "test".into(),
+        origin: None,
     };
     let arms = [ArmSpec { arm: "left".into(), joint_names: vec!["a".into(), "b".into()] }];
     let mut w = library.record(info, scene, &arms).expect("recording");

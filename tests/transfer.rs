@@ -94,6 +94,7 @@ fn library_with_an_unreachable_demo(root: &Path) {
         created_unix_ns: 1_765_700_000_000_000_000,
         source: Source::Imported,
         notes: "test".into(),
+        origin: None,
     };
     let joints: Vec<String> = (0..7).map(|k| format!("j{k}")).collect();
     let arms = [ArmSpec { arm: "left".into(), joint_names: joints }];

@@ -14,6 +14,7 @@ mod output;
 mod pipeline;
 mod ply;
 mod rpm_args;
+mod tui;
 mod warpfile;
 
 use std::process::ExitCode;
@@ -59,6 +60,9 @@ enum Command {
     Demo(cmd::demo::Args),
     /// Choose the demo that fits a scene, warp its trajectory and execute it on the PR2.
     Transfer(cmd::transfer::Args),
+    /// The terminal recorder: drive the PR2 from the keyboard, record demos, browse and
+    /// play them back, run transfers.
+    Record(cmd::record::Args),
 }
 
 fn main() -> ExitCode {
@@ -83,6 +87,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => cmd::bench::run(&args),
         Command::Demo(args) => cmd::demo::run(&args),
         Command::Transfer(args) => cmd::transfer::run(&args),
+        Command::Record(args) => cmd::record::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -10,11 +10,12 @@
 //! | `/scene/cloud` | `foxglove.PointCloud` (`x y z` f32, `red green blue` u8, `u v` u16, `prob_k` f32) | 1 |
 //! | `/<arm>/tool` | `foxglove.PoseInFrame` (`world_from_tool`) | one per sample |
 //! | `/<arm>/state` | `lfd.ArmState` (JSON: `gripper_m`, `joints`) | one per sample |
+//! | `/marks` | `lfd.Mark` (JSON: `label`) | one per mark, when there are marks |
 //!
 //! The metadata record `lfd.demo` holds `format_version`, `id`, `task`, `step`,
-//! `created_unix_ns`, `source` and `notes`; `/<arm>/state` channels name their joints in
-//! the channel metadata (`joint_names`, comma-separated). Message log times are
-//! `created_unix_ns` plus the sample's time.
+//! `created_unix_ns`, `source`, `notes` and, for generated scenes, `origin`; `/<arm>/state`
+//! channels name their joints in the channel metadata (`joint_names`, comma-separated).
+//! Message log times are `created_unix_ns` plus the sample's time.
 
 use std::collections::BTreeMap;
 
@@ -41,6 +42,8 @@ pub const IMAGE: &str = "/scene/image";
 pub const DEPTH: &str = "/scene/depth";
 /// The cloud.
 pub const CLOUD: &str = "/scene/cloud";
+/// Segment marks.
+pub const MARKS: &str = "/marks";
 /// The world frame's name.
 pub const WORLD: &str = "world";
 /// The camera's frame name.
@@ -82,6 +85,25 @@ pub const ARM_STATE_SCHEMA: &str = r#"{
   "additionalProperties": false
 }"#;
 
+/// The JSON message of `/marks`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MarkMessage {
+    /// What the segment that starts here is.
+    pub label: String,
+}
+
+/// The JSON schema of [`MarkMessage`].
+pub const MARK_SCHEMA: &str = r#"{
+  "$schema": "https://json-schema.org/draft/2020-12/schema",
+  "title": "lfd.Mark",
+  "description": "The demonstrator marked the start of a segment at this message's time",
+  "type": "object",
+  "properties": { "label": { "type": "string", "description": "what the segment is; may be empty" } },
+  "required": ["label"],
+  "additionalProperties": false
+}"#;
+
 /// A message ready to be written: schema (name, encoding, data), message encoding, bytes.
 pub(crate) struct Encoded {
     /// Schema name.
@@ -113,7 +135,7 @@ fn protobuf<M: Encode>(message: &M) -> Encoded {
 /// The metadata record's map.
 #[must_use]
 pub(crate) fn info_metadata(info: &DemoInfo) -> BTreeMap<String, String> {
-    BTreeMap::from([
+    let mut map = BTreeMap::from([
         ("format_version".into(), FORMAT_VERSION.to_string()),
         ("id".into(), info.id.clone()),
         ("task".into(), info.task.clone()),
@@ -121,7 +143,11 @@ pub(crate) fn info_metadata(info: &DemoInfo) -> BTreeMap<String, String> {
         ("created_unix_ns".into(), info.created_unix_ns.to_string()),
         ("source".into(), info.source.name().into()),
         ("notes".into(), info.notes.clone()),
-    ])
+    ]);
+    if let Some(origin) = &info.origin {
+        map.insert("origin".into(), origin.clone());
+    }
+    map
 }
 
 /// What is wrong with a metadata map, if anything: `Err((field, message))`; a version
@@ -142,6 +168,7 @@ pub(crate) fn info_from_metadata(map: &BTreeMap<String, String>) -> Result<DemoI
             .map_err(|_| ("created_unix_ns".to_owned(), format!("`{created}` is not a time in nanoseconds")))?,
         source: Source::parse(&get("source")?).map_err(|e| ("source".to_owned(), e.to_string()))?,
         notes: get("notes")?,
+        origin: map.get("origin").cloned(),
     };
     info.validate().map_err(|e| ("info".to_owned(), e.to_string()))?;
     Ok(info)
@@ -281,6 +308,26 @@ pub(crate) fn sample_messages(sample: &ArmSample, unix_ns: u64) -> [Encoded; 2] 
         data: serde_json::to_vec(&state).unwrap_or_default(),
     };
     [protobuf(&pose), json]
+}
+
+/// The message of a mark.
+#[must_use]
+pub(crate) fn mark_message(label: &str) -> Encoded {
+    Encoded {
+        schema_name: "lfd.Mark".into(),
+        schema_encoding: "jsonschema".into(),
+        schema: MARK_SCHEMA.as_bytes().to_vec(),
+        encoding: "json".into(),
+        // A struct of one string always serialises.
+        data: serde_json::to_vec(&MarkMessage { label: label.to_owned() }).unwrap_or_default(),
+    }
+}
+
+/// A mark's label from `/marks`.
+pub(crate) fn decode_mark(data: &[u8]) -> DecodeResult<String> {
+    serde_json::from_slice::<MarkMessage>(data)
+        .map(|m| m.label)
+        .map_err(|e| format!("{MARKS}: not an lfd.Mark JSON message ({e})"))
 }
 
 /// Decoding failures, as "what is wrong" text.

@@ -11,6 +11,6 @@ pub mod write;
 
 pub use error::DemoError;
 pub use library::{Entry, Library};
-pub use model::{ArmSample, ArmTrajectory, Camera, Cloud, Demo, DemoInfo, Pose, Scene, Segment, Source};
+pub use model::{ArmSample, ArmTrajectory, Camera, Cloud, Demo, DemoInfo, Mark, Pose, Scene, Segment, Source};
 pub use read::{read_demo, recover};
 pub use write::{ArmSpec, DemoWriter};

@@ -96,6 +96,27 @@ impl Library {
         DemoWriter::create(&self.path_for(&info), info, scene, arms)
     }
 
+    /// Changes the task, step and notes of the demo `writer` is recording, before it is
+    /// finished (it will be finished under the new task and step).
+    ///
+    /// # Errors
+    /// [`DemoError::Field`] for a task or step a file could not be named after;
+    /// [`DemoError::Exists`] when the new place already holds a demo of this id;
+    /// [`DemoError::Io`] when the writer has failed.
+    pub fn amend(&self, writer: &mut DemoWriter, task: &str, step: &str, notes: &str) -> Result<(), DemoError> {
+        let info =
+            DemoInfo { task: task.to_owned(), step: step.to_owned(), notes: notes.to_owned(), ..writer.info().clone() };
+        info.validate()?;
+        let path = self.path_for(&info);
+        if path.exists() {
+            return Err(DemoError::Exists { path });
+        }
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(DemoError::io(dir, "creating the demo directory"))?;
+        }
+        writer.amend(info, path)
+    }
+
     /// Every finished demo file in the tree (not the trash), sorted.
     fn demo_files(&self) -> Vec<PathBuf> {
         // lfd writes the extension in lower case; other files are not its demos.
@@ -271,10 +292,11 @@ fn read_entry(path: &Path) -> Result<(DemoInfo, u64, u64), DemoError> {
     let summary = mcap::Summary::read(&bytes)
         .map_err(|e| DemoError::corrupt(path, format!("summary: {e}")))?
         .ok_or_else(|| DemoError::corrupt(path, "no summary: the file is not finished"))?;
+    // The last record says what the demo is: an amended recording has two.
     let index = summary
         .metadata_indexes
         .iter()
-        .find(|m| m.name == METADATA_NAME)
+        .rfind(|m| m.name == METADATA_NAME)
         .ok_or_else(|| DemoError::corrupt(path, format!("no `{METADATA_NAME}` metadata: not an lfd demo")))?;
     let metadata =
         mcap::read::metadata(&bytes, index).map_err(|e| DemoError::corrupt(path, format!("metadata: {e}")))?;

@@ -59,6 +59,10 @@ pub struct DemoInfo {
     pub source: Source,
     /// Free text.
     pub notes: String,
+    /// The simulated scene it started from, when it was generated: `TASK:STEP:SEED`
+    /// (`lfd scene generate`), so that a playback can rebuild it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<String>,
 }
 
 /// A rigid transform: translation (metres) and unit quaternion (x, y, z, w).
@@ -176,6 +180,18 @@ pub struct Demo {
     pub scene: Scene,
     /// One trajectory per arm that was recorded.
     pub arms: Vec<ArmTrajectory>,
+    /// Where the demonstrator marked a new segment, in time order.
+    #[serde(default)]
+    pub marks: Vec<Mark>,
+}
+
+/// A point where the demonstrator marked the start of a segment.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Mark {
+    /// Time since the demonstration started, nanoseconds.
+    pub time_ns: u64,
+    /// What the segment is (may be empty).
+    pub label: String,
 }
 
 /// A gripper counts as closed below this opening, metres: between an empty closed
@@ -184,10 +200,10 @@ pub struct Demo {
 pub const CLOSED_BELOW_M: f64 = 0.04;
 
 impl Demo {
-    /// The segments, split wherever any arm's gripper opens or closes.
+    /// The segments, split wherever any arm's gripper opens or closes and at every mark.
     #[must_use]
     pub fn segments(&self) -> Vec<Segment> {
-        segments(&self.arms)
+        segments(&self.arms, &self.marks)
     }
 
     /// The time of the last sample, nanoseconds.
@@ -210,6 +226,9 @@ impl Demo {
                 return Err(DemoError::field(&format!("arms[{a}].arm"), format!("`{}` appears twice", arm.arm)));
             }
             seen.push(arm.arm.clone());
+        }
+        if let Some(k) = self.marks.windows(2).position(|w| w[1].time_ns < w[0].time_ns) {
+            return Err(DemoError::field(&format!("marks[{}].time_ns", k + 1), "marks in time order expected"));
         }
         Ok(())
     }
@@ -367,10 +386,13 @@ impl ArmSample {
     }
 }
 
-/// Segments of trajectories split at every gripper event of any arm.
+/// Segments of trajectories split at every gripper event of any arm and at every mark.
 #[must_use]
-pub fn segments(arms: &[ArmTrajectory]) -> Vec<Segment> {
-    let mut events: Vec<(u64, String)> = Vec::new();
+pub fn segments(arms: &[ArmTrajectory], marks: &[Mark]) -> Vec<Segment> {
+    let mut events: Vec<(u64, String)> = marks
+        .iter()
+        .map(|m| (m.time_ns, if m.label.is_empty() { "mark".to_owned() } else { format!("mark {}", m.label) }))
+        .collect();
     for arm in arms {
         for w in arm.samples.windows(2) {
             let (was, is) = (w[0].gripper_m < CLOSED_BELOW_M, w[1].gripper_m < CLOSED_BELOW_M);

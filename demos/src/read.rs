@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::DemoError;
 use crate::format::{self, METADATA_NAME};
-use crate::model::{ArmSample, ArmTrajectory, Demo, DemoInfo, FORMAT_VERSION, Scene};
+use crate::model::{ArmSample, ArmTrajectory, Demo, DemoInfo, FORMAT_VERSION, Mark, Scene};
 use crate::write::{ArmSpec, DemoWriter};
 
 /// What one channel is.
@@ -299,7 +299,18 @@ fn assemble(scan: &Scan, path: &Path, partial: bool) -> Result<Demo, DemoError> 
         }
         arms.push(ArmTrajectory { arm: arm.to_owned(), joint_names, samples });
     }
-    let demo = Demo { info, scene, arms };
+    let mut marks = Vec::new();
+    if let Some((id, channel)) = by_topic(format::MARKS) {
+        if channel.schema != "lfd.Mark" || channel.encoding != "json" {
+            return Err(DemoError::corrupt(path, format!("channel `{}`: lfd.Mark (json) expected", format::MARKS)));
+        }
+        for (_, t, data) in scan.messages.iter().filter(|m| m.0 == id) {
+            let label = format::decode_mark(data).map_err(bad)?;
+            marks.push(Mark { time_ns: t.saturating_sub(info.created_unix_ns), label });
+        }
+        marks.sort_by_key(|m| m.time_ns);
+    }
+    let demo = Demo { info, scene, arms, marks };
     demo.validate().map_err(|e| DemoError::corrupt(path, format!("values: {e}")))?;
     Ok(demo)
 }

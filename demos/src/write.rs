@@ -37,6 +37,8 @@ pub struct ArmSpec {
 
 enum Command {
     Sample(usize, ArmSample),
+    Mark(u64, String),
+    Amend(DemoInfo),
     Flush(mpsc::Sender<()>),
     Finish,
 }
@@ -47,6 +49,7 @@ pub struct DemoWriter {
     worker: Option<JoinHandle<Result<Option<File>, DemoError>>>,
     partial: PathBuf,
     path: PathBuf,
+    info: DemoInfo,
     arms: Vec<ArmState>,
 }
 
@@ -85,6 +88,7 @@ impl DemoWriter {
                 .iter()
                 .map(|a| ArmTrajectory { arm: a.arm.clone(), joint_names: a.joint_names.clone(), samples: Vec::new() })
                 .collect(),
+            marks: Vec::new(),
         };
         probe.validate()?;
         for a in arms {
@@ -112,6 +116,7 @@ impl DemoWriter {
         let (sender, receiver) = mpsc::channel();
         let specs = arms.to_vec();
         let worker_path = partial.clone();
+        let info = probe.info.clone();
         let worker = std::thread::Builder::new()
             .name(format!("demo writer {}", probe.info.id))
             .spawn(move || work(file, &worker_path, &probe.info, &probe.scene, &specs, &receiver))
@@ -121,8 +126,32 @@ impl DemoWriter {
             worker: Some(worker),
             partial,
             path: path.to_path_buf(),
+            info,
             arms: arms.iter().map(|a| ArmState { spec: a.clone(), last_ns: None, samples: 0 }).collect(),
         })
+    }
+
+    /// What the demo is, as it will be finished.
+    #[must_use]
+    pub fn info(&self) -> &DemoInfo {
+        &self.info
+    }
+
+    /// Marks the start of a segment at `time_ns` (the samples' clock).
+    ///
+    /// # Errors
+    /// [`DemoError::Io`] when the writer's thread has failed.
+    pub fn mark(&mut self, time_ns: u64, label: &str) -> Result<(), DemoError> {
+        self.send(Command::Mark(time_ns, label.to_owned()))
+    }
+
+    /// Says anew what the demo is, to be finished as `path`: a second metadata record
+    /// supersedes the first (readers take the last), so nothing recorded is rewritten.
+    pub(crate) fn amend(&mut self, info: DemoInfo, path: PathBuf) -> Result<(), DemoError> {
+        self.send(Command::Amend(info.clone()))?;
+        self.info = info;
+        self.path = path;
+        Ok(())
     }
 
     /// Where it is while being recorded.
@@ -364,6 +393,20 @@ fn work(
                 for (id, message) in arm_channels[arm].into_iter().zip(format::sample_messages(&sample, log_time)) {
                     channels.write(&mut w, id, log_time, &message.data).map_err(failed)?;
                 }
+                dirty = true;
+            }
+            Some(Command::Mark(time_ns, label)) => {
+                let message = format::mark_message(&label);
+                let id = channels.channel(&mut w, format::MARKS, &message, &BTreeMap::new()).map_err(failed)?;
+                channels.write(&mut w, id, t0 + time_ns, &message.data).map_err(failed)?;
+                dirty = true;
+            }
+            Some(Command::Amend(info)) => {
+                w.write_metadata(&mcap::records::Metadata {
+                    name: format::METADATA_NAME.into(),
+                    metadata: format::info_metadata(&info),
+                })
+                .map_err(failed)?;
                 dirty = true;
             }
             Some(Command::Flush(done)) => {

@@ -33,6 +33,35 @@ fn segments_split_at_gripper_events() {
 }
 
 #[test]
+fn marks_read_back_in_order_and_start_segments() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = common::demo(3, 8, 6, 10, 0, 8);
+    let path = dir.path().join("d.mcap");
+    let mut w = DemoWriter::create(&path, demo.info.clone(), demo.scene.clone(), &common::specs(&demo)).unwrap();
+    for (k, (l, r)) in demo.arms[0].samples.iter().zip(&demo.arms[1].samples).enumerate() {
+        w.push("left", l.clone()).unwrap();
+        w.push("right", r.clone()).unwrap();
+        if k == 3 {
+            w.mark(l.time_ns, "reach").unwrap();
+        }
+        if k == 5 {
+            w.mark(l.time_ns, "").unwrap();
+        }
+    }
+    let read = read_demo(&w.finish().unwrap()).unwrap();
+    let times: Vec<u64> = read.marks.iter().map(|m| m.time_ns).collect();
+    assert_eq!(times, [demo.arms[0].samples[3].time_ns, demo.arms[0].samples[5].time_ns]);
+    assert_eq!(read.marks[0].label, "reach");
+    let starts: Vec<String> = read.segments().into_iter().map(|s| s.starts_with).collect();
+    assert_eq!(starts, ["start", "mark reach", "mark"]);
+    // A demo whose marks are out of order is refused, naming the field.
+    let mut bad = read.clone();
+    bad.marks.reverse();
+    let err = bad.validate().unwrap_err();
+    assert!(err.to_string().contains("marks[1].time_ns"), "{err}");
+}
+
+#[test]
 fn bad_values_are_refused_at_write_with_the_field_named() {
     let dir = tempfile::tempdir().unwrap();
     let demo = common::demo(2, 8, 6, 10, 2, 5);
@@ -321,4 +350,41 @@ fn a_writer_stopped_between_link_and_unlink_recovers_by_dropping_the_name() {
     assert_eq!((recovered.path.as_path(), recovered.samples), (path.as_path(), 10));
     assert!(!partial.exists());
     assert_eq!(std::fs::read(&path).unwrap(), before);
+}
+
+#[test]
+fn a_recording_amended_before_it_is_finished_reads_back_as_amended() {
+    let dir = tempfile::tempdir().unwrap();
+    let library = Library::new(dir.path());
+    let demo = common::demo(7, 8, 6, 20, 0, 12);
+    let mut w = library.record(demo.info.clone(), demo.scene.clone(), &common::specs(&demo)).unwrap();
+    for s in &demo.arms[0].samples[..6] {
+        w.push("left", s.clone()).unwrap();
+    }
+    // A task or step that cannot name a folder is refused and changes nothing.
+    let err = library.amend(&mut w, "rope/overhand", "2", "").unwrap_err();
+    assert!(err.to_string().contains("task"), "{err}");
+    library.amend(&mut w, "rope-figure8", "3", "tucked under twice").unwrap();
+    for s in &demo.arms[0].samples[6..] {
+        w.push("left", s.clone()).unwrap();
+    }
+    let path = w.finish().unwrap();
+    assert_eq!(path, dir.path().join("rope-figure8/3/demo-7.mcap"));
+    let read = read_demo(&path).unwrap();
+    assert_eq!((read.info.task.as_str(), read.info.step.as_str()), ("rope-figure8", "3"));
+    assert_eq!(read.info.notes, "tucked under twice");
+    assert_eq!((read.info.created_unix_ns, read.info.origin.as_deref()), (demo.info.created_unix_ns, Some("rope:1:7")));
+    assert_eq!(read.arms[0].samples, demo.arms[0].samples);
+    assert!(library.partial_files().is_empty());
+    assert_eq!(library.find("demo-7").unwrap().info.task, "rope-figure8");
+    // An amendment onto a place that holds the demo already is refused.
+    let mut again = library.record(
+        lfd_demos::DemoInfo { id: "demo-8".into(), ..demo.info.clone() },
+        demo.scene.clone(),
+        &common::specs(&demo),
+    );
+    let again = again.as_mut().unwrap();
+    let finished = dir.path().join("rope-figure8/3/demo-8.mcap");
+    std::fs::write(&finished, b"taken").unwrap();
+    assert!(matches!(library.amend(again, "rope-figure8", "3", ""), Err(DemoError::Exists { .. })));
 }

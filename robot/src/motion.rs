@@ -101,24 +101,89 @@ pub fn play(
     trajectories: &[JointTrajectory],
     settle_secs: f64,
 ) -> Result<Vec<EventOutcome>, RobotError> {
-    for t in trajectories {
-        let chain = sim.pr2().arm(t.arm);
-        for q in &t.joints {
-            chain.check("trajectory waypoint", q, 1e-6)?;
+    let mut player = Player::new(sim, trajectories.to_vec(), settle_secs)?;
+    while player.step(sim)? {}
+    Ok(player.into_outcomes())
+}
+
+/// A playback that advances one physics step at a time, so that a caller can pause it,
+/// step it, run it faster or slower than real time, or stop it between any two steps.
+#[derive(Debug, Clone)]
+pub struct Player {
+    trajectories: Vec<JointTrajectory>,
+    pending: Vec<(f64, Arm, GripperEvent)>,
+    next_event: usize,
+    outcomes: Vec<EventOutcome>,
+    dt: f64,
+    step: usize,
+    steps: usize,
+}
+
+impl Player {
+    /// A playback of `trajectories` in `sim` followed by `settle_secs` of settling;
+    /// nothing moves yet.
+    ///
+    /// # Errors
+    /// [`RobotError::JointOutOfLimit`] when a waypoint leaves the arm's limits.
+    pub fn new(sim: &impl Simulator, trajectories: Vec<JointTrajectory>, settle_secs: f64) -> Result<Self, RobotError> {
+        for t in &trajectories {
+            let chain = sim.pr2().arm(t.arm);
+            for q in &t.joints {
+                chain.check("trajectory waypoint", q, 1e-6)?;
+            }
         }
+        let dt = sim.time_step_secs();
+        let duration = trajectories.iter().map(JointTrajectory::duration_secs).fold(0.0, f64::max);
+        let steps = (duration / dt).ceil() as usize + (settle_secs / dt).ceil() as usize;
+        let mut pending: Vec<(f64, Arm, GripperEvent)> =
+            trajectories.iter().flat_map(|t| t.events.iter().map(|&(time, e)| (time, t.arm, e))).collect();
+        pending.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Ok(Self { trajectories, pending, next_event: 0, outcomes: Vec::new(), dt, step: 0, steps })
     }
-    let dt = sim.time_step_secs();
-    let duration = trajectories.iter().map(JointTrajectory::duration_secs).fold(0.0, f64::max);
-    let steps = (duration / dt).ceil() as usize + (settle_secs / dt).ceil() as usize;
-    let mut pending: Vec<(f64, Arm, GripperEvent)> =
-        trajectories.iter().flat_map(|t| t.events.iter().map(|&(time, e)| (time, t.arm, e))).collect();
-    pending.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut next_event = 0;
-    let mut outcomes = Vec::new();
-    for k in 0..=steps {
-        let t = k as f64 * dt;
-        while next_event < pending.len() && pending[next_event].0 <= t {
-            let (_, arm, event) = pending[next_event];
+
+    /// Seconds of playback done.
+    #[must_use]
+    pub fn elapsed_secs(&self) -> f64 {
+        self.step as f64 * self.dt
+    }
+
+    /// Seconds of playback in all, settling included.
+    #[must_use]
+    pub fn duration_secs(&self) -> f64 {
+        self.steps as f64 * self.dt
+    }
+
+    /// Whether every step has been played.
+    #[must_use]
+    pub fn finished(&self) -> bool {
+        self.step > self.steps
+    }
+
+    /// The gripper events so far.
+    #[must_use]
+    pub fn outcomes(&self) -> &[EventOutcome] {
+        &self.outcomes
+    }
+
+    /// The gripper events of the playback.
+    #[must_use]
+    pub fn into_outcomes(self) -> Vec<EventOutcome> {
+        self.outcomes
+    }
+
+    /// Plays one physics step: the events due fire, the arms are commanded, the world
+    /// steps. Returns whether steps remain.
+    ///
+    /// # Errors
+    /// A simulator error.
+    pub fn step(&mut self, sim: &mut impl Simulator) -> Result<bool, RobotError> {
+        if self.finished() {
+            return Ok(false);
+        }
+        let t = self.elapsed_secs();
+        while let Some(&(time, arm, event)) = self.pending.get(self.next_event)
+            && time <= t
+        {
             let held = match event {
                 GripperEvent::Open => {
                     sim.command_gripper(arm, max_opening_m())?;
@@ -126,17 +191,18 @@ pub fn play(
                 }
                 GripperEvent::Close => sim.close_gripper(arm)?,
             };
-            outcomes.push(EventOutcome { arm, time_secs: t, event, held });
-            next_event += 1;
+            self.outcomes.push(EventOutcome { arm, time_secs: t, event, held });
+            self.next_event += 1;
         }
-        for trajectory in trajectories {
+        for trajectory in &self.trajectories {
             if let Some(q) = trajectory.at(t) {
                 sim.command_arm(trajectory.arm, &q)?;
             }
         }
         sim.step(1)?;
+        self.step += 1;
+        Ok(!self.finished())
     }
-    Ok(outcomes)
 }
 
 /// Joint positions that put the tool of `arm` at each of `poses` in turn, each IK solve

@@ -180,3 +180,37 @@ fn home_returns_from_anywhere() {
     let reached = sim.arm_joints(Arm::Left).unwrap();
     assert!(reached.iter().zip(&home_q).all(|(a, b)| (a - b).abs() < 3e-3), "{reached:?} vs {home_q:?}");
 }
+
+#[test]
+fn a_player_stepped_with_pauses_ends_where_play_ends() {
+    use lfd_robot::motion::{GripperEvent, JointTrajectory, Player, play};
+    let start = Kinematic::new();
+    let home = start.pr2.home_configuration(Arm::Left, 0.2).expect("home");
+    let mut bent = home.clone();
+    bent[3] -= 0.3;
+    bent[0] += 0.2;
+    let trajectory = JointTrajectory {
+        arm: Arm::Left,
+        times_secs: vec![0.0, 1.0, 2.0],
+        joints: vec![home.clone(), bent, home],
+        events: vec![(0.5, GripperEvent::Close), (1.5, GripperEvent::Open)],
+    };
+    let mut whole = Kinematic::new();
+    let played = play(&mut whole, std::slice::from_ref(&trajectory), 0.25).expect("play");
+    let mut stepped = Kinematic::new();
+    let mut player = Player::new(&stepped, vec![trajectory], 0.25).expect("player");
+    assert!((player.duration_secs() - 2.25).abs() < 1e-9);
+    // Stepping in uneven bursts, with pauses between (nothing steps while paused).
+    let mut bursts = 0;
+    while !player.finished() {
+        for _ in 0..=(bursts % 7) {
+            player.step(&mut stepped).expect("step");
+        }
+        bursts += 1;
+    }
+    assert!(!player.step(&mut stepped).expect("a finished player"));
+    assert_eq!(stepped.steps, whole.steps);
+    assert_eq!(stepped.q, whole.q);
+    assert_eq!(player.outcomes(), &played[..]);
+    assert_eq!(played.len(), 2);
+}

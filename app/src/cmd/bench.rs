@@ -30,6 +30,8 @@ pub enum What {
     Appearance(super::bench_appearance::AppearanceArgs),
     /// Transfer: success over generated scenes with and without the prior.
     Transfer(super::bench_transfer::TransferArgs),
+    /// Terminal recorder: redraw rate while the simulator runs, key press to arm motion.
+    Record(super::bench_record::RecordArgs),
 }
 
 /// Arguments of `lfd bench registration`.
@@ -57,6 +59,7 @@ pub fn run(args: &Args) -> Result<()> {
         What::Demos(a) => super::bench_demos::run(a),
         What::Appearance(a) => super::bench_appearance::run(a),
         What::Transfer(a) => super::bench_transfer::run(a),
+        What::Record(a) => super::bench_record::run(a),
     }
 }
 

@@ -71,6 +71,7 @@ pub fn run(args: &DemosArgs) -> Result<()> {
         created_unix_ns: 1_765_700_000_000_000_000,
         source: Source::Scripted,
         notes: String::new(),
+        origin: None,
     };
 
     let scene = scene();

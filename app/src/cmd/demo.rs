@@ -41,18 +41,21 @@ pub struct Args {
     pub save: PathBuf,
 }
 
+/// lfd's cache: $LFD_CACHE, else ~/.cache/lfd.
+#[must_use]
+pub fn cache_dir() -> PathBuf {
+    std::env::var_os("LFD_CACHE")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/lfd")))
+        .unwrap_or_else(|| PathBuf::from(".lfd"))
+}
+
 /// Runs `lfd demo`.
 ///
 /// # Errors
 /// A library that cannot be made, and any transfer error.
 pub fn run(args: &Args) -> Result<()> {
-    let root = args.library.clone().unwrap_or_else(|| {
-        std::env::var_os("LFD_CACHE")
-            .map(PathBuf::from)
-            .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/lfd")))
-            .unwrap_or_else(|| PathBuf::from(".lfd"))
-            .join("demo-library")
-    });
+    let root = args.library.clone().unwrap_or_else(|| cache_dir().join("demo-library"));
     let library = Library::new(&root);
     let step = RopeStep::from_number(args.step)?;
     let have = library.entries()?.0.iter().filter(|e| e.info.task == ROPE_TASK).count();

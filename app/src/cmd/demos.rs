@@ -142,6 +142,7 @@ fn entry_json(e: &Entry) -> serde_json::Value {
     json!({
         "id": e.info.id, "task": e.info.task, "step": e.info.step, "created": utc(e.info.created_unix_ns),
         "created_unix_ns": e.info.created_unix_ns, "source": e.info.source, "notes": e.info.notes,
+        "origin": e.info.origin,
         "duration_s": e.duration_ns as f64 / 1e9, "messages": e.messages, "path": e.path, "bytes": e.size,
     })
 }
@@ -174,6 +175,9 @@ fn show(library: &Library, id: &str, json: bool) -> Result<()> {
     );
     if !demo.info.notes.is_empty() {
         println!("notes: {}", demo.info.notes);
+    }
+    if let Some(origin) = &demo.info.origin {
+        println!("scene: {origin} (generated; playback rebuilds it)");
     }
     println!("file: {} ({} bytes)", library.absolute(&entry).display(), entry.size);
     let classes = demo
@@ -292,7 +296,7 @@ fn recover(library: &Library) -> Result<()> {
 }
 
 /// `YYYY-MM-DD HH:MM:SS` in UTC from nanoseconds since the epoch.
-fn utc(unix_ns: u64) -> String {
+pub fn utc(unix_ns: u64) -> String {
     let secs = unix_ns / 1_000_000_000;
     let (days, rest) = (i64::try_from(secs / 86_400).unwrap_or(i64::MAX), secs % 86_400);
     // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).

@@ -150,6 +150,30 @@ pub fn plan(sim: &impl Simulator, demo: &Demo, f: &Tps, table_top_m: f64, config
     Ok(Plan { arms, trajectories, slowdown })
 }
 
+/// The demo's arm motions as they were recorded (joints and gripper events, timed from
+/// the demo's start), for replaying it unwarped.
+///
+/// # Errors
+/// An arm that is neither `left` nor `right`.
+pub fn recorded(demo: &Demo) -> Result<Vec<JointTrajectory>> {
+    demo.arms
+        .iter()
+        .filter(|t| !t.samples.is_empty())
+        .map(|t| {
+            let Some(arm) = Arm::named(&t.arm) else {
+                bail!("demo `{}`: arm `{}`: left or right expected", demo.info.id, t.arm);
+            };
+            let seconds = |ns: u64| ns as f64 * 1e-9;
+            Ok(JointTrajectory {
+                arm,
+                times_secs: t.samples.iter().map(|s| seconds(s.time_ns)).collect(),
+                joints: t.samples.iter().map(|s| s.joints.clone()).collect(),
+                events: gripper_events(t).into_iter().map(|(ns, e)| (seconds(ns), e)).collect(),
+            })
+        })
+        .collect()
+}
+
 /// Stretches every trajectory's time after its lead-in by one factor so that no joint
 /// exceeds `max_fraction` of its velocity limit; returns the factor (at least 1).
 fn slow_down(sim: &impl Simulator, trajectories: &mut [JointTrajectory], max_fraction: f64) -> f64 {

@@ -40,6 +40,16 @@ impl Recorder {
         Self { writer, start_secs: None, failed: None }
     }
 
+    /// Marks the start of a segment now (simulated time); before the first sample this
+    /// is the start itself.
+    ///
+    /// # Errors
+    /// A writer that has failed.
+    pub fn mark(&mut self, sim: &impl Simulator, label: &str) -> Result<(), DemoError> {
+        let start = self.start_secs.unwrap_or(sim.time_secs());
+        self.writer.mark(((sim.time_secs() - start).max(0.0) * 1e9).round() as u64, label)
+    }
+
     /// Stops recording and hands back the writer (to finish or discard).
     ///
     /// # Errors

@@ -73,6 +73,7 @@ pub fn demonstrate(
         created_unix_ns,
         source: Source::Scripted,
         notes: format!("scripted carry with the {} arm from scene seed {seed}", carry.arm.name()),
+        origin: Some(format!("rope:{}:{seed}", step.number())),
     };
     let writer = library.record(info, demo_scene(&scene.frame, &labelled), &arm_specs(sim.pr2()))?;
     let mut recorded = Observed::new(sim, SAMPLE_HZ, Recorder::new(writer));

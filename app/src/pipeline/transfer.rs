@@ -7,8 +7,9 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use lfd_appearance::cnn::PatchNet;
-use lfd_demos::Library;
-use lfd_robot::motion::{GripperEvent, play};
+use lfd_demos::{Demo, Library};
+use lfd_registration::Registration;
+use lfd_robot::motion::{EventOutcome, GripperEvent, play};
 use lfd_robot::scene::rope::{Outcome, RopeStep};
 use lfd_robot::scene::{Task, generate};
 use lfd_robot::sim::{RopeSpec, Simulator, Table};
@@ -17,10 +18,10 @@ use nalgebra::Point3;
 use serde::Serialize;
 
 use super::config::TransferConfig;
-use super::execute::plan;
+use super::execute::{Plan, plan};
 use super::observe::Observed;
-use super::perceive::label_frame;
-use super::select::{Ranked, candidates, select};
+use super::perceive::{Labelled, label_frame};
+use super::select::{Ranked, Selection, candidates, select};
 use super::synthesize::{ROPE_TASK, SETTLE_SECS};
 use super::viz::{Viz, WORLD_HZ};
 
@@ -41,6 +42,34 @@ pub enum TestScene {
         /// The rope's centre line.
         centre_line: Vec<Point3<f64>>,
     },
+}
+
+impl TestScene {
+    /// The generated scene `rope:STEP:SEED` (a demo's `origin`).
+    ///
+    /// # Errors
+    /// As [`origin`].
+    pub fn generated(spec: &str) -> Result<Self> {
+        let (step, seed) = origin(spec)?;
+        Ok(TestScene::Generate { step, seed })
+    }
+}
+
+/// The rope step and seed of a generated scene's name, `rope:STEP:SEED`.
+///
+/// # Errors
+/// Another form, another task, a bad step or seed.
+pub fn origin(spec: &str) -> Result<(RopeStep, u64)> {
+    let parts: Vec<&str> = spec.split(':').collect();
+    let [task, step, seed] = parts[..] else {
+        bail!("`{spec}`: TASK:STEP:SEED expected, e.g. rope:1:7");
+    };
+    if task != "rope" {
+        bail!("`{spec}`: task `{task}`: only rope scenes can be rebuilt (rope:STEP:SEED)");
+    }
+    let step = RopeStep::parse(step)?;
+    let seed = seed.parse().with_context(|| format!("`{spec}`: seed `{seed}`: an integer expected"))?;
+    Ok((step, seed))
 }
 
 /// What a transfer did.
@@ -68,21 +97,44 @@ pub struct Report {
     pub seconds: f64,
 }
 
-/// Performs one transfer in `sim` with the demos of `library`.
+/// A test scene laid out in the simulator and labelled.
+pub struct Seen {
+    /// The step the scene starts.
+    pub step: RopeStep,
+    /// The camera's cloud with class probabilities.
+    pub labelled: Labelled,
+}
+
+/// The demo chosen for a scene, its registration and its plan.
+pub struct Chosen {
+    /// Every candidate, ranked.
+    pub selection: Selection,
+    /// The chosen demo's place in the ranking.
+    pub rank: usize,
+    /// Its registration to the scene.
+    pub registration: Registration,
+    /// Its warped trajectory, solved for the robot.
+    pub planned: Plan,
+    /// Better-ranked demos the robot could not follow, and why.
+    pub refused: Vec<String>,
+    /// Wall-clock seconds of reading and ranking the demos.
+    pub selection_seconds: f64,
+}
+
+impl Chosen {
+    /// The chosen demo.
+    #[must_use]
+    pub fn demo(&self) -> &Demo {
+        &self.selection.demos[self.rank]
+    }
+}
+
+/// Rebuilds the world with the test scene and labels what the camera sees of it.
 ///
 /// # Errors
-/// No candidate demos, demos of another task, a warped pose the robot cannot reach
-/// (nothing is executed then), and simulator, model or registration errors.
-pub fn transfer(
-    sim: &mut impl Simulator,
-    scene: &TestScene,
-    library: &Library,
-    model: &PatchNet,
-    config: &TransferConfig,
-    no_prior: bool,
-    viz: &Viz,
-) -> Result<Report> {
-    let start = Instant::now();
+/// A scene that cannot be generated, a camera that sees nothing on the table, and
+/// simulator or model errors.
+pub fn prepare(sim: &mut impl Simulator, scene: &TestScene, model: &PatchNet) -> Result<Seen> {
     let table = Table::default();
     sim.reset()?;
     let step = match scene {
@@ -101,38 +153,98 @@ pub fn transfer(
     if labelled.points.is_empty() {
         bail!("the camera sees nothing on the table");
     }
-    viz.scene(&labelled);
+    Ok(Seen { step, labelled })
+}
+
+/// Reads the step's demos from `library`, ranks them for the scene and plans the
+/// best-ranked one the robot can follow (trying up to `execution.candidates`).
+/// `progress` hears of each stage.
+///
+/// # Errors
+/// No candidate demos, demos of another task, no candidate the robot can follow, and
+/// registration errors.
+pub fn choose(
+    sim: &impl Simulator,
+    seen: &Seen,
+    library: &Library,
+    config: &TransferConfig,
+    no_prior: bool,
+    progress: &mut dyn FnMut(String),
+) -> Result<Chosen> {
     let selecting = Instant::now();
-    let demos = candidates(library, ROPE_TASK, Some(&step.number().to_string()))?;
-    let selection = select(&labelled, demos, config, no_prior)?;
+    let demos = candidates(library, ROPE_TASK, Some(&seen.step.number().to_string()))?;
+    progress(format!("registering {} demos of step {}", demos.len(), seen.step.number()));
+    let selection = select(&seen.labelled, demos, config, no_prior)?;
     let selection_seconds = selecting.elapsed().as_secs_f64();
-    viz.ranking(&selection.ranking);
-    // The best-ranked demo whose warped trajectory the robot can follow.
+    progress(format!("ranked {} demos in {selection_seconds:.2} s", selection.ranking.len()));
     let mut refused = Vec::new();
-    let mut chosen = None;
-    for (k, demo) in selection.demos.iter().enumerate().take(config.execution.candidates) {
-        let registration = selection.registration(k)?;
-        match plan(sim, demo, &registration.forward, table.top_z_m, &config.execution) {
+    for (rank, demo) in selection.demos.iter().enumerate().take(config.execution.candidates) {
+        progress(format!("planning demo `{}`", demo.info.id));
+        let registration = selection.registration(rank)?;
+        match plan(sim, demo, &registration.forward, Table::default().top_z_m, &config.execution) {
             Ok(planned) => {
-                chosen = Some((demo, registration, planned));
-                break;
+                return Ok(Chosen { selection, rank, registration, planned, refused, selection_seconds });
             }
             Err(e) => refused.push(format!("transferring demo `{}`: nothing was executed: {e:#}", demo.info.id)),
         }
     }
-    let Some((demo, registration, planned)) = chosen else {
-        bail!("{}", refused.join("\n"));
-    };
-    viz.demo_cloud(demo, &registration.forward);
-    viz.trajectories(&planned);
+    bail!("{}", refused.join("\n"))
+}
+
+/// Performs one transfer in `sim` with the demos of `library`.
+///
+/// # Errors
+/// No candidate demos, demos of another task, a warped pose the robot cannot reach
+/// (nothing is executed then), and simulator, model or registration errors.
+pub fn transfer(
+    sim: &mut impl Simulator,
+    scene: &TestScene,
+    library: &Library,
+    model: &PatchNet,
+    config: &TransferConfig,
+    no_prior: bool,
+    viz: &Viz,
+) -> Result<Report> {
+    let start = Instant::now();
+    let seen = prepare(sim, scene, model)?;
+    viz.scene(&seen.labelled);
+    let chosen = choose(sim, &seen, library, config, no_prior, &mut |_| {})?;
+    viz.ranking(&chosen.selection.ranking);
+    viz.demo_cloud(chosen.demo(), &chosen.registration.forward);
+    viz.trajectories(&chosen.planned);
     let t0 = sim.time_secs();
     let mut watched = Observed::new(sim, WORLD_HZ, viz.world());
-    let events = play(&mut watched, &planned.trajectories, config.execution.settle_secs)?;
-    let empty_grasps = events.iter().filter(|e| e.event == GripperEvent::Close && e.held.is_none()).count();
-    for t in &planned.trajectories {
+    let events = play(&mut watched, &chosen.planned.trajectories, config.execution.settle_secs)?;
+    for t in &chosen.planned.trajectories {
         home(&mut watched, t.arm, &MotionParams::default())?;
     }
     drop(watched);
+    let outcome = judge(sim, seen.step, viz)?;
+    Ok(Report {
+        step: seen.step.number(),
+        chosen: chosen.demo().info.id.clone(),
+        refused: chosen.refused,
+        ranking: chosen.selection.ranking,
+        selection_seconds: chosen.selection_seconds,
+        slowdown: chosen.planned.slowdown,
+        execution_sim_seconds: sim.time_secs() - t0,
+        empty_grasps: empty_grasps(&events),
+        outcome,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Gripper closes that found nothing between the pads.
+#[must_use]
+pub fn empty_grasps(events: &[EventOutcome]) -> usize {
+    events.iter().filter(|e| e.event == GripperEvent::Close && e.held.is_none()).count()
+}
+
+/// Judges the rope against the step's goal and notes the outcome in the viewer.
+///
+/// # Errors
+/// A simulator error, or a world without its rope.
+pub fn judge(sim: &impl Simulator, step: RopeStep, viz: &Viz) -> Result<Outcome> {
     let line = sim.rope_centre_line()?.context("the rope vanished")?;
     let outcome = step.outcome(&line);
     viz.note(
@@ -147,18 +259,7 @@ pub fn transfer(
         ),
     );
     viz.flush();
-    Ok(Report {
-        step: step.number(),
-        chosen: demo.info.id.clone(),
-        refused,
-        ranking: selection.ranking,
-        selection_seconds,
-        slowdown: planned.slowdown,
-        execution_sim_seconds: sim.time_secs() - t0,
-        empty_grasps,
-        outcome,
-        seconds: start.elapsed().as_secs_f64(),
-    })
+    Ok(outcome)
 }
 
 /// The test scene named on the command line: `--scene DIR` or `--generate rope:STEP:SEED`.
@@ -171,19 +272,7 @@ pub fn test_scene(dir: Option<&Path>, generate: Option<&str>) -> Result<TestScen
             let (step, centre_line) = crate::cmd::scene::read_rope_scene(dir)?;
             Ok(TestScene::Laid { step: RopeStep::from_number(step)?, centre_line })
         }
-        (None, Some(spec)) => {
-            let parts: Vec<&str> = spec.split(':').collect();
-            let [task, step, seed] = parts[..] else {
-                bail!("--generate {spec}: TASK:STEP:SEED expected, e.g. rope:1:7");
-            };
-            if task != "rope" {
-                bail!("--generate {spec}: task `{task}`: only rope transfers exist (rope:STEP:SEED)");
-            }
-            let step = RopeStep::parse(step)?;
-            let seed =
-                seed.parse().with_context(|| format!("--generate {spec}: seed `{seed}`: an integer expected"))?;
-            Ok(TestScene::Generate { step, seed })
-        }
+        (None, Some(spec)) => TestScene::generated(spec).with_context(|| format!("--generate {spec}")),
         _ => bail!("give the test scene with --scene DIR or --generate rope:STEP:SEED"),
     }
 }

@@ -160,6 +160,13 @@ impl Viz {
         }
     }
 
+    /// The head camera's image, on the current time.
+    pub fn camera(&self, width: u32, height: u32, rgb: &[u8]) {
+        if let Some(rec) = &self.rec {
+            let _ = rec.log("camera/image", &rerun::Image::from_rgb24(rgb.to_vec(), [width, height]));
+        }
+    }
+
     /// An observer that logs the robot's arms and the rope as time steps.
     #[must_use]
     pub fn world(&self) -> WorldLog {

@@ -66,9 +66,11 @@ pub fn demo(seed: u64, width: u32, height: u32, points: usize, classes: usize, s
             created_unix_ns: 1_765_700_000_000_000_000 + seed,
             source: Source::Scripted,
             notes: format!("seeded test demo {seed}, with ünïcode"),
+            origin: Some(format!("rope:1:{seed}")),
         },
         scene,
         arms,
+        marks: Vec::new(),
     }
 }
 

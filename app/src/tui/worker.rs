@@ -1,0 +1,890 @@
+//! The simulator's own thread. PyBullet holds the interpreter while it steps and renders,
+//! so it lives here and the terminal never waits on it: the screen sends [`Request`]s and
+//! draws from the [`Update`]s that come back.
+//!
+//! The world runs in real time: each tick steps the physics by the wall-clock time since
+//! the last. Jogs are coalesced, not queued: a jog that arrives while the arm is still
+//! more than a step from its last target is dropped, so a held key (its auto-repeat)
+//! moves the arm continuously and stops within a step of the key's release.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use anyhow::{Context, Result, bail};
+use lfd_appearance::cnn::PatchNet;
+use lfd_demos::model::CLOSED_BELOW_M;
+use lfd_demos::{DemoError, DemoInfo, DemoWriter, Library, Source, read_demo};
+use lfd_robot::kinematics::IkParams;
+use lfd_robot::motion::{JointTrajectory, Player};
+use lfd_robot::pr2::{Arm, max_opening_m};
+use lfd_robot::scene::rope::RopeStep;
+use lfd_robot::scene::{Task, generate};
+use lfd_robot::sim::{Held, Simulator, Table};
+use lfd_robot::teleop::{Jog, MotionParams, home, jogged, solve_tool_ik, tool_pose};
+use nalgebra::Isometry3;
+
+use crate::cmd::demos::utc;
+use crate::pipeline::config::TransferConfig;
+use crate::pipeline::execute::recorded;
+use crate::pipeline::observe::Observer;
+use crate::pipeline::perceive::{demo_scene, label_frame};
+use crate::pipeline::recorder::{Recorder, SAMPLE_HZ, arm_specs};
+use crate::pipeline::select::Ranked;
+use crate::pipeline::synthesize::ROPE_TASK;
+use crate::pipeline::transfer::{TestScene, choose, judge, prepare};
+use crate::pipeline::viz::{Viz, WORLD_HZ, WorldLog};
+
+/// Simulator ticks per wall-clock second.
+pub const TICK_HZ: f64 = 60.0;
+/// Camera frames per second sent to the screen.
+pub const CAMERA_HZ: f64 = 10.0;
+/// The most simulated time one tick may advance, seconds: a slow tick slows the world
+/// rather than making it jump.
+const MAX_TICK_SECS: f64 = 0.1;
+/// A single step of a paused playback, seconds (one recorded sample).
+pub const SINGLE_STEP_SECS: f64 = 0.05;
+/// A motion that has not arrived after this long is given up (the arm is blocked).
+const GOAL_TIMEOUT: Duration = Duration::from_secs(3);
+/// Tool motion that counts as the arm having started to move, metres.
+const MOVED_M: f64 = 5e-4;
+
+/// What the screen asks of the simulator.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Request {
+    /// Jog `arm` by `jog`, asked at `sent`.
+    Jog {
+        /// The arm.
+        arm: Arm,
+        /// One step.
+        jog: Jog,
+        /// When the key was pressed.
+        sent: Instant,
+    },
+    /// Open the gripper if closed, close it if open.
+    Gripper(Arm),
+    /// Move the arm home.
+    Home(Arm),
+    /// Rebuild the world with the generated scene `rope:STEP:SEED`.
+    Scene {
+        /// Rope step.
+        step: u32,
+        /// Seed.
+        seed: u64,
+    },
+    /// Start recording a demo from the scene as it is now.
+    StartRecording,
+    /// Mark the start of a segment in the recording.
+    Mark,
+    /// Stop sampling; the recording waits to be saved or discarded.
+    StopRecording,
+    /// Save the stopped recording.
+    Save {
+        /// Task.
+        task: String,
+        /// Step.
+        step: String,
+        /// Notes.
+        notes: String,
+    },
+    /// Discard the stopped recording.
+    Discard,
+    /// Play a demo file back.
+    Play(PathBuf),
+    /// Generate a test scene, select a demo and play its warped trajectory.
+    Transfer {
+        /// Rope step.
+        step: u32,
+        /// Seed.
+        seed: u64,
+        /// Without the appearance prior.
+        no_prior: bool,
+    },
+    /// Control the playback.
+    Playback(Control),
+    /// Stop the thread (a recording in progress stays recoverable).
+    Quit,
+}
+
+/// Playback controls.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Control {
+    /// Pause or resume.
+    Pause,
+    /// Pause and advance one sample.
+    StepOnce,
+    /// Twice as fast.
+    Faster,
+    /// Half as fast.
+    Slower,
+    /// Seek by this many seconds.
+    Seek(f64),
+    /// Stop.
+    Stop,
+}
+
+/// One arm as the simulator has it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmState {
+    /// `world_from_tool`.
+    pub tool: Isometry3<f64>,
+    /// Gripper opening, metres.
+    pub gripper_m: f64,
+    /// What the gripper holds.
+    pub held: Option<Held>,
+    /// Joint positions, radians.
+    pub joints: Vec<f64>,
+}
+
+/// The robot now.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotState {
+    /// Simulated seconds.
+    pub sim_secs: f64,
+    /// Left, then right.
+    pub arms: [ArmState; 2],
+}
+
+/// A camera image.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CameraImage {
+    /// Width, pixels.
+    pub width: u32,
+    /// Height, pixels.
+    pub height: u32,
+    /// RGB, row-major from the top left.
+    pub rgb: Vec<u8>,
+}
+
+/// What is being recorded.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Recording {
+    /// Nothing.
+    Idle,
+    /// Sampling.
+    Active {
+        /// The demo's id.
+        id: String,
+        /// Simulated seconds since the start.
+        elapsed_secs: f64,
+        /// Samples of each arm so far.
+        frames: usize,
+        /// Segment marks so far.
+        marks: usize,
+    },
+    /// Stopped, waiting to be saved or discarded.
+    Stopped {
+        /// The demo's id.
+        id: String,
+        /// Its task (as it would be saved).
+        task: String,
+        /// Its step.
+        step: String,
+        /// Simulated seconds recorded.
+        elapsed_secs: f64,
+        /// Samples of each arm.
+        frames: usize,
+    },
+}
+
+/// A playback in progress.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlaybackState {
+    /// What plays: a demo's id, or the transfer of one.
+    pub title: String,
+    /// Seconds played.
+    pub elapsed_secs: f64,
+    /// Seconds in all.
+    pub duration_secs: f64,
+    /// Paused.
+    pub paused: bool,
+    /// Speed, times real time.
+    pub speed: f64,
+}
+
+/// How serious a message is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Level {
+    /// Information.
+    Info,
+    /// Something was refused or went wrong; the session goes on.
+    Error,
+}
+
+/// What the simulator tells the screen.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Update {
+    /// The robot now.
+    Robot(Box<RobotState>),
+    /// A new camera image.
+    Camera(Arc<CameraImage>),
+    /// The world holds this generated scene (`rope:STEP:SEED`), or is being rebuilt.
+    Scene {
+        /// The scene.
+        origin: String,
+        /// Still being built.
+        building: bool,
+    },
+    /// The recording's state.
+    Recording(Recording),
+    /// A demo was saved there.
+    Saved(PathBuf),
+    /// The playback's state; `None` when none runs.
+    Playback(Option<PlaybackState>),
+    /// A stage of the transfer.
+    TransferProgress(String),
+    /// The demos ranked for the test scene, and the one chosen.
+    Ranking(Vec<Ranked>, String),
+    /// The transfer's outcome, and whether it reached the step's goal.
+    TransferOutcome(String, bool),
+    /// The arm began to move this long after the jog that started it was sent.
+    Moved(Duration),
+    /// A message for the log.
+    Log(Level, String),
+}
+
+/// What the thread needs besides its simulator.
+pub struct Setup {
+    /// The demo library.
+    pub library: Library,
+    /// The patch CNN that labels scenes.
+    pub model: PatchNet,
+    /// Selection and execution settings.
+    pub config: TransferConfig,
+    /// The Rerun stream.
+    pub viz: Viz,
+    /// The scene to start with.
+    pub scene: (u32, u64),
+}
+
+struct Goal {
+    arm: Arm,
+    joints: Vec<f64>,
+    /// The tool target of a jog (none for a move home).
+    pose: Option<Isometry3<f64>>,
+    jog: Option<Jog>,
+    /// Where the tool was and when the jog was sent, until the arm is seen to move.
+    started: Option<(Isometry3<f64>, Instant)>,
+    since: Instant,
+}
+
+enum Rec {
+    Idle,
+    Active { recorder: Recorder, id: String, start_secs: f64, next_secs: f64, frames: usize, marks: usize },
+    Stopped { writer: DemoWriter, elapsed_secs: f64, frames: usize },
+}
+
+struct Playback {
+    title: String,
+    trajectories: Vec<JointTrajectory>,
+    player: Player,
+    /// The scene to rebuild for seeking back, and the arms' joints at the start.
+    origin: Option<TestScene>,
+    start: Vec<(Arm, Vec<f64>, bool)>,
+    paused: bool,
+    speed: f64,
+    /// A transfer's step, judged when the playback ends.
+    judge: Option<RopeStep>,
+}
+
+/// The thread's state.
+pub struct Worker<S: Simulator> {
+    sim: S,
+    setup: Setup,
+    table: Table,
+    updates: Sender<Update>,
+    scene: (u32, u64),
+    goal: Option<Goal>,
+    rec: Rec,
+    playback: Option<Playback>,
+    world: WorldLog,
+    next_world_secs: f64,
+    next_camera: Instant,
+}
+
+impl<S: Simulator> Worker<S> {
+    /// The thread's state over `sim`; nothing runs yet.
+    pub fn new(sim: S, setup: Setup, updates: Sender<Update>) -> Self {
+        let world = setup.viz.world();
+        let scene = setup.scene;
+        Self {
+            sim,
+            setup,
+            table: Table::default(),
+            updates,
+            scene,
+            goal: None,
+            rec: Rec::Idle,
+            playback: None,
+            world,
+            next_world_secs: 0.0,
+            next_camera: Instant::now(),
+        }
+    }
+
+    /// Builds the first scene, then serves requests and ticks the world until
+    /// [`Request::Quit`] or until the screen hangs up.
+    pub fn run(mut self, requests: &Receiver<Request>) {
+        let (step, seed) = self.scene;
+        let built = self.rebuild_scene(step, seed);
+        self.report(built);
+        let tick = Duration::from_secs_f64(1.0 / TICK_HZ);
+        let mut last = Instant::now();
+        let mut next_tick = last + tick;
+        loop {
+            match requests.recv_timeout(next_tick.saturating_duration_since(Instant::now())) {
+                Ok(Request::Quit) | Err(RecvTimeoutError::Disconnected) => break,
+                Ok(request) => {
+                    let handled = self.handle(request);
+                    self.report(handled);
+                    continue;
+                }
+                Err(RecvTimeoutError::Timeout) => {}
+            }
+            let now = Instant::now();
+            let ticked = self.tick(now - last);
+            self.report(ticked);
+            last = now;
+            next_tick = (next_tick + tick).max(now);
+        }
+        // A recording in progress is dropped unfinished: its partial file stays for
+        // `lfd demos recover`, as after a crash.
+    }
+
+    fn send(&self, update: Update) {
+        // The screen has gone when this fails; the loop ends at the next receive.
+        let _ = self.updates.send(update);
+    }
+
+    fn log(&self, level: Level, text: impl Into<String>) {
+        self.send(Update::Log(level, text.into()));
+    }
+
+    fn report(&self, result: Result<()>) {
+        if let Err(e) = result {
+            self.log(Level::Error, format!("{e:#}"));
+        }
+    }
+
+    fn handle(&mut self, request: Request) -> Result<()> {
+        match request {
+            Request::Jog { arm, jog, sent } => self.jog(arm, jog, sent),
+            Request::Gripper(arm) => self.gripper(arm),
+            Request::Home(arm) => {
+                self.idle_only("move home")?;
+                let joints = self.sim.pr2().home_configuration(arm, self.sim.torso_m())?;
+                self.sim.command_arm(arm, &joints)?;
+                self.goal = Some(Goal { arm, joints, pose: None, jog: None, started: None, since: Instant::now() });
+                Ok(())
+            }
+            Request::Scene { step, seed } => {
+                self.no_recording("build a new scene")?;
+                self.stop_playback();
+                self.rebuild_scene(step, seed)
+            }
+            Request::StartRecording => self.start_recording(),
+            Request::Mark => self.mark(),
+            Request::StopRecording => self.stop_recording(),
+            Request::Save { task, step, notes } => self.save(&task, &step, &notes),
+            Request::Discard => self.discard(),
+            Request::Play(path) => self.play(&path),
+            Request::Transfer { step, seed, no_prior } => self.transfer(step, seed, no_prior),
+            Request::Playback(control) => self.control(control),
+            Request::Quit => Ok(()),
+        }
+    }
+
+    /// Refuses `what` while a playback or transfer drives the arms.
+    fn idle_only(&self, what: &str) -> Result<()> {
+        if self.playback.is_some() {
+            bail!("cannot {what} during a playback: stop it first");
+        }
+        Ok(())
+    }
+
+    fn no_recording(&self, what: &str) -> Result<()> {
+        match self.rec {
+            Rec::Idle => Ok(()),
+            Rec::Active { .. } => bail!("cannot {what} while recording: stop the recording first"),
+            Rec::Stopped { .. } => bail!("cannot {what} with an unsaved recording: save or discard it first"),
+        }
+    }
+
+    fn rebuild_scene(&mut self, step: u32, seed: u64) -> Result<()> {
+        let origin = format!("rope:{step}:{seed}");
+        self.send(Update::Scene { origin: origin.clone(), building: true });
+        self.goal = None;
+        self.sim.reset()?;
+        generate(&mut self.sim, Task::Rope, &step.to_string(), seed, &self.table)
+            .with_context(|| format!("building the scene {origin}"))?;
+        self.scene = (step, seed);
+        self.next_world_secs = self.sim.time_secs();
+        self.send(Update::Scene { origin, building: false });
+        self.publish()?;
+        self.next_camera = Instant::now();
+        Ok(())
+    }
+
+    fn jog(&mut self, arm: Arm, jog: Jog, sent: Instant) -> Result<()> {
+        self.idle_only("jog")?;
+        let now = tool_pose(&self.sim, arm)?;
+        let (base, seed) = match &self.goal {
+            Some(g) if g.arm == arm && g.jog == Some(jog) => {
+                let target = g.pose.unwrap_or(now);
+                if steps_ahead(&now, &target, &jog) > 1.0 {
+                    // Coalesced: the arm is still more than a step from its target.
+                    return Ok(());
+                }
+                (target, g.joints.clone())
+            }
+            _ => (now, self.sim.arm_joints(arm)?),
+        };
+        let target = jogged(&base, &jog);
+        let joints = solve_tool_ik(&self.sim, arm, &target, &seed, &IkParams::default())
+            .with_context(|| format!("{} arm: cannot jog there", arm.name()))?;
+        self.sim.command_arm(arm, &joints)?;
+        let started = match &self.goal {
+            Some(g) if g.arm == arm && g.started.is_none() => None,
+            _ => Some((now, sent)),
+        };
+        self.goal = Some(Goal { arm, joints, pose: Some(target), jog: Some(jog), started, since: Instant::now() });
+        Ok(())
+    }
+
+    fn gripper(&mut self, arm: Arm) -> Result<()> {
+        self.idle_only("use the gripper")?;
+        if self.sim.gripper_opening(arm)? < CLOSED_BELOW_M {
+            self.sim.command_gripper(arm, max_opening_m())?;
+            self.log(Level::Info, format!("{} gripper opens", arm.name()));
+        } else {
+            let held = self.sim.close_gripper(arm)?;
+            let what = match held {
+                Some(Held::RopeLink(k)) => format!("holds rope link {k}"),
+                Some(Held::TowelNodes(n)) => format!("holds {n} towel nodes"),
+                None => "closes on nothing".into(),
+            };
+            self.log(Level::Info, format!("{} gripper {what}", arm.name()));
+        }
+        Ok(())
+    }
+
+    fn start_recording(&mut self) -> Result<()> {
+        self.no_recording("start a recording")?;
+        self.idle_only("record")?;
+        let frame = self.sim.capture()?;
+        let labelled = label_frame(&frame, &self.table, &self.setup.model)?;
+        let created_unix_ns = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
+        let (step, seed) = self.scene;
+        let base = format!("teleop-{}", utc(created_unix_ns).replace([' ', ':'], "-"));
+        let scene = demo_scene(&frame, &labelled);
+        let mut attempt = 0;
+        let writer = loop {
+            let id = if attempt == 0 { base.clone() } else { format!("{base}-{attempt}") };
+            let info = DemoInfo {
+                id,
+                task: ROPE_TASK.into(),
+                step: step.to_string(),
+                created_unix_ns,
+                source: Source::Teleop,
+                notes: String::new(),
+                origin: Some(format!("rope:{step}:{seed}")),
+            };
+            match self.setup.library.record(info, scene.clone(), &arm_specs(self.sim.pr2())) {
+                Err(DemoError::Exists { .. }) if attempt < 99 => attempt += 1,
+                other => break other?,
+            }
+        };
+        let id = writer.info().id.clone();
+        let mut recorder = Recorder::new(writer);
+        recorder.observe(&self.sim);
+        let start_secs = self.sim.time_secs();
+        self.rec = Rec::Active {
+            recorder,
+            id: id.clone(),
+            start_secs,
+            next_secs: start_secs + 1.0 / SAMPLE_HZ,
+            frames: 1,
+            marks: 0,
+        };
+        self.log(Level::Info, format!("recording {id}"));
+        self.publish_recording();
+        Ok(())
+    }
+
+    fn mark(&mut self) -> Result<()> {
+        let Rec::Active { recorder, start_secs, marks, .. } = &mut self.rec else {
+            bail!("nothing is being recorded: a mark starts a segment of a recording");
+        };
+        *marks += 1;
+        let label = format!("segment {}", *marks + 1);
+        recorder.mark(&self.sim, &label)?;
+        let at = self.sim.time_secs() - *start_secs;
+        self.log(Level::Info, format!("{label} starts at {at:.2} s"));
+        self.publish_recording();
+        Ok(())
+    }
+
+    fn stop_recording(&mut self) -> Result<()> {
+        let Rec::Active { recorder, start_secs, frames, .. } = std::mem::replace(&mut self.rec, Rec::Idle) else {
+            bail!("nothing is being recorded");
+        };
+        let writer = recorder.into_writer().context("the recording failed and was discarded")?;
+        self.rec = Rec::Stopped { writer, elapsed_secs: self.sim.time_secs() - start_secs, frames };
+        self.publish_recording();
+        Ok(())
+    }
+
+    fn save(&mut self, task: &str, step: &str, notes: &str) -> Result<()> {
+        let Rec::Stopped { mut writer, elapsed_secs, frames } = std::mem::replace(&mut self.rec, Rec::Idle) else {
+            bail!("no stopped recording to save");
+        };
+        let info = writer.info().clone();
+        if (info.task.as_str(), info.step.as_str(), info.notes.as_str()) != (task, step, notes)
+            && let Err(e) = self.setup.library.amend(&mut writer, task, step, notes)
+        {
+            self.rec = Rec::Stopped { writer, elapsed_secs, frames };
+            return Err(e).context("not saved: the recording waits");
+        }
+        let path = writer.finish().context("saving the recording")?;
+        self.log(Level::Info, format!("saved {}", path.display()));
+        self.send(Update::Saved(path));
+        self.publish_recording();
+        Ok(())
+    }
+
+    fn discard(&mut self) -> Result<()> {
+        let Rec::Stopped { writer, .. } = std::mem::replace(&mut self.rec, Rec::Idle) else {
+            bail!("no stopped recording to discard");
+        };
+        let id = writer.info().id.clone();
+        writer.discard()?;
+        self.log(Level::Info, format!("discarded {id}"));
+        self.publish_recording();
+        Ok(())
+    }
+
+    fn publish_recording(&self) {
+        let state = match &self.rec {
+            Rec::Idle => Recording::Idle,
+            Rec::Active { id, start_secs, frames, marks, .. } => Recording::Active {
+                id: id.clone(),
+                elapsed_secs: self.sim.time_secs() - start_secs,
+                frames: *frames,
+                marks: *marks,
+            },
+            Rec::Stopped { writer, elapsed_secs, frames } => Recording::Stopped {
+                id: writer.info().id.clone(),
+                task: writer.info().task.clone(),
+                step: writer.info().step.clone(),
+                elapsed_secs: *elapsed_secs,
+                frames: *frames,
+            },
+        };
+        self.send(Update::Recording(state));
+    }
+
+    fn play(&mut self, path: &Path) -> Result<()> {
+        self.no_recording("play a demo")?;
+        self.stop_playback();
+        let demo = read_demo(path)?;
+        let trajectories = recorded(&demo)?;
+        let origin = match demo.info.origin.as_deref().map(TestScene::generated) {
+            Some(Ok(scene)) => Some(scene),
+            Some(Err(e)) => {
+                self.log(Level::Error, format!("{}: origin: {e:#}: playing in the scene as it is", path.display()));
+                None
+            }
+            None => {
+                self.log(Level::Info, format!("{}: no scene origin: playing in the scene as it is", demo.info.id));
+                None
+            }
+        };
+        if let Some(TestScene::Generate { step, seed }) = &origin {
+            self.rebuild_scene(step.number(), *seed)?;
+        }
+        let start = demo
+            .arms
+            .iter()
+            .filter_map(|t| Some((Arm::named(&t.arm)?, t.samples.first()?)))
+            .map(|(arm, s)| (arm, s.joints.clone(), s.gripper_m < CLOSED_BELOW_M))
+            .collect();
+        self.start_playback(Playback {
+            title: demo.info.id.clone(),
+            player: Player::new(&self.sim, trajectories.clone(), 1.0)?,
+            trajectories,
+            origin,
+            start,
+            paused: false,
+            speed: 1.0,
+            judge: None,
+        })
+    }
+
+    fn transfer(&mut self, step: u32, seed: u64, no_prior: bool) -> Result<()> {
+        self.no_recording("run a transfer")?;
+        self.stop_playback();
+        let scene = TestScene::Generate { step: RopeStep::from_number(step)?, seed };
+        let origin = format!("rope:{step}:{seed}");
+        self.send(Update::TransferProgress(format!("building and labelling the test scene {origin}")));
+        self.send(Update::Scene { origin: origin.clone(), building: true });
+        let seen = prepare(&mut self.sim, &scene, &self.setup.model)?;
+        self.scene = (step, seed);
+        self.send(Update::Scene { origin, building: false });
+        self.publish()?;
+        self.setup.viz.scene(&seen.labelled);
+        let updates = self.updates.clone();
+        let chosen = choose(&self.sim, &seen, &self.setup.library, &self.setup.config, no_prior, &mut |m| {
+            let _ = updates.send(Update::TransferProgress(m));
+        })?;
+        for refusal in &chosen.refused {
+            self.log(Level::Info, refusal.clone());
+        }
+        let id = chosen.demo().info.id.clone();
+        self.send(Update::Ranking(chosen.selection.ranking.clone(), id.clone()));
+        self.setup.viz.ranking(&chosen.selection.ranking);
+        self.setup.viz.demo_cloud(chosen.demo(), &chosen.registration.forward);
+        self.setup.viz.trajectories(&chosen.planned);
+        let start = Arm::BOTH.iter().map(|&a| Ok((a, self.sim.arm_joints(a)?, false))).collect::<Result<_>>()?;
+        let trajectories = chosen.planned.trajectories;
+        self.start_playback(Playback {
+            title: format!("transfer of {id}"),
+            player: Player::new(&self.sim, trajectories.clone(), self.setup.config.execution.settle_secs)?,
+            trajectories,
+            origin: Some(scene),
+            start,
+            paused: false,
+            speed: 1.0,
+            judge: Some(RopeStep::from_number(step)?),
+        })
+    }
+
+    fn start_playback(&mut self, playback: Playback) -> Result<()> {
+        for (arm, joints, closed) in &playback.start {
+            self.sim.reset_arm(*arm, joints)?;
+            if *closed {
+                self.sim.close_gripper(*arm)?;
+            } else {
+                self.sim.command_gripper(*arm, max_opening_m())?;
+            }
+        }
+        self.goal = None;
+        self.log(Level::Info, format!("playing {}", playback.title));
+        self.playback = Some(playback);
+        self.publish_playback();
+        Ok(())
+    }
+
+    fn stop_playback(&mut self) {
+        if self.playback.take().is_some() {
+            self.publish_playback();
+        }
+    }
+
+    fn publish_playback(&self) {
+        self.send(Update::Playback(self.playback.as_ref().map(|p| PlaybackState {
+            title: p.title.clone(),
+            elapsed_secs: p.player.elapsed_secs(),
+            duration_secs: p.player.duration_secs(),
+            paused: p.paused,
+            speed: p.speed,
+        })));
+    }
+
+    fn control(&mut self, control: Control) -> Result<()> {
+        let Some(playback) = &mut self.playback else { bail!("nothing is playing") };
+        match control {
+            Control::Pause => playback.paused = !playback.paused,
+            Control::Faster => playback.speed = (playback.speed * 2.0).min(8.0),
+            Control::Slower => playback.speed = (playback.speed / 2.0).max(0.125),
+            Control::StepOnce => {
+                playback.paused = true;
+                let steps = (SINGLE_STEP_SECS / self.sim.time_step_secs()).round() as usize;
+                self.advance_playback(steps)?;
+            }
+            Control::Seek(delta) => {
+                let target = (playback.player.elapsed_secs() + delta).clamp(0.0, playback.player.duration_secs());
+                if target < playback.player.elapsed_secs() {
+                    self.rewind()?;
+                }
+                let Some(playback) = &self.playback else { return Ok(()) };
+                let steps = ((target - playback.player.elapsed_secs()) / self.sim.time_step_secs()).round();
+                self.advance_playback(steps.max(0.0) as usize)?;
+            }
+            Control::Stop => {
+                let title = playback.title.clone();
+                self.stop_playback();
+                self.log(Level::Info, format!("stopped {title}"));
+            }
+        }
+        self.publish_playback();
+        Ok(())
+    }
+
+    /// Back to the playback's start: the scene rebuilt from its origin, the arms where
+    /// they began.
+    fn rewind(&mut self) -> Result<()> {
+        let Some(mut playback) = self.playback.take() else { return Ok(()) };
+        let Some(TestScene::Generate { step, seed }) = &playback.origin else {
+            let title = playback.title.clone();
+            self.playback = Some(playback);
+            bail!("cannot seek back in {title}: its scene cannot be rebuilt (no origin)");
+        };
+        self.rebuild_scene(step.number(), *seed)?;
+        let settle = playback.player.duration_secs()
+            - playback.trajectories.iter().map(JointTrajectory::duration_secs).fold(0.0, f64::max);
+        playback.player = Player::new(&self.sim, playback.trajectories.clone(), settle.max(0.0))?;
+        self.start_playback(playback)
+    }
+
+    /// Plays `steps` physics steps of the playback, finishing it at the end.
+    fn advance_playback(&mut self, steps: usize) -> Result<()> {
+        for _ in 0..steps {
+            let Some(playback) = &mut self.playback else { return Ok(()) };
+            if !playback.player.step(&mut self.sim)? {
+                return self.finish_playback();
+            }
+            self.observe();
+        }
+        Ok(())
+    }
+
+    fn finish_playback(&mut self) -> Result<()> {
+        let Some(playback) = self.playback.take() else { return Ok(()) };
+        self.publish_playback();
+        let Some(step) = playback.judge else {
+            self.log(Level::Info, format!("{} played to the end", playback.title));
+            return Ok(());
+        };
+        for t in &playback.trajectories {
+            home(&mut self.sim, t.arm, &MotionParams::default())?;
+        }
+        let o = judge(&self.sim, step, &self.setup.viz)?;
+        let empty = crate::pipeline::transfer::empty_grasps(playback.player.outcomes());
+        let text = format!(
+            "{}: rope `{}`, goal `{}`, knot determinant {}{}: {}",
+            playback.title,
+            o.pattern,
+            o.goal,
+            o.knot_determinant,
+            if empty > 0 { format!(", {empty} empty grasps") } else { String::new() },
+            if o.success { "SUCCESS" } else { "FAILURE" }
+        );
+        self.log(Level::Info, text.clone());
+        self.send(Update::TransferOutcome(text, o.success));
+        Ok(())
+    }
+
+    /// One tick: the world advances by `wall` (the playback by `wall` times its speed),
+    /// then the screen hears of it.
+    fn tick(&mut self, wall: Duration) -> Result<()> {
+        let dt = self.sim.time_step_secs();
+        let steps = (wall.as_secs_f64().min(MAX_TICK_SECS) / dt).round() as usize;
+        if let Some(playback) = &self.playback {
+            if !playback.paused {
+                let steps = (steps as f64 * playback.speed).round() as usize;
+                self.advance_playback(steps)?;
+                self.publish_playback();
+            }
+        } else {
+            for _ in 0..steps {
+                self.sim.step(1)?;
+                self.observe();
+            }
+            self.follow_goal()?;
+        }
+        if matches!(self.rec, Rec::Active { .. }) {
+            self.publish_recording();
+        }
+        self.publish()
+    }
+
+    /// Samples the world for the recording and the viewer when their times come.
+    fn observe(&mut self) {
+        let now = self.sim.time_secs();
+        if let Rec::Active { recorder, next_secs, frames, .. } = &mut self.rec
+            && now + 1e-9 >= *next_secs
+        {
+            recorder.observe(&self.sim);
+            *next_secs += 1.0 / SAMPLE_HZ;
+            *frames += 1;
+        }
+        if now + 1e-9 >= self.next_world_secs {
+            self.world.observe(&self.sim);
+            self.next_world_secs = now + 1.0 / WORLD_HZ;
+        }
+    }
+
+    fn follow_goal(&mut self) -> Result<()> {
+        let Some(goal) = &mut self.goal else { return Ok(()) };
+        let mut moved = None;
+        if let Some((from, sent)) = goal.started {
+            let now = tool_pose(&self.sim, goal.arm)?;
+            if (now.translation.vector - from.translation.vector).norm() > MOVED_M
+                || now.rotation.angle_to(&from.rotation) > MOVED_M * 10.0
+            {
+                goal.started = None;
+                moved = Some(sent.elapsed());
+            }
+        }
+        let q = self.sim.arm_joints(goal.arm)?;
+        let arrived = q.iter().zip(&goal.joints).all(|(a, b)| (a - b).abs() < MotionParams::default().arrived_rad);
+        if arrived || goal.since.elapsed() > GOAL_TIMEOUT {
+            self.goal = None;
+        }
+        if let Some(latency) = moved {
+            self.send(Update::Moved(latency));
+        }
+        Ok(())
+    }
+
+    /// The robot's state, and the camera when its frame is due.
+    fn publish(&mut self) -> Result<()> {
+        let arm = |a: Arm| -> Result<ArmState> {
+            Ok(ArmState {
+                tool: tool_pose(&self.sim, a)?,
+                gripper_m: self.sim.gripper_opening(a)?,
+                held: self.sim.held(a),
+                joints: self.sim.arm_joints(a)?,
+            })
+        };
+        let state = RobotState { sim_secs: self.sim.time_secs(), arms: [arm(Arm::Left)?, arm(Arm::Right)?] };
+        self.send(Update::Robot(Box::new(state)));
+        if Instant::now() >= self.next_camera {
+            self.next_camera = Instant::now() + Duration::from_secs_f64(1.0 / CAMERA_HZ);
+            let frame = self.sim.capture()?;
+            let (width, height) = (frame.intrinsics.width, frame.intrinsics.height);
+            self.setup.viz.camera(width, height, &frame.rgb);
+            self.send(Update::Camera(Arc::new(CameraImage { width, height, rgb: frame.rgb })));
+        }
+        Ok(())
+    }
+}
+
+/// How many steps of `jog` the tool at `now` is from `target`.
+fn steps_ahead(now: &Isometry3<f64>, target: &Isometry3<f64>, jog: &Jog) -> f64 {
+    let step_m = nalgebra::Vector3::from(jog.translation_m).norm();
+    let step_rad = nalgebra::Vector3::from(jog.rotation_rad).norm();
+    let along = if step_m > 0.0 { (target.translation.vector - now.translation.vector).norm() / step_m } else { 0.0 };
+    let about = if step_rad > 0.0 { target.rotation.angle_to(&now.rotation) / step_rad } else { 0.0 };
+    along.max(about)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lfd_robot::teleop::JogFrame;
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+
+    #[test]
+    fn jogs_are_measured_in_steps_of_their_own_kind() {
+        let now = Isometry3::identity();
+        let push = Jog { translation_m: [0.01, 0.0, 0.0], rotation_rad: [0.0; 3], frame: JogFrame::World };
+        let ahead = Isometry3::from_parts(Translation3::new(0.025, 0.0, 0.0), UnitQuaternion::identity());
+        assert!((steps_ahead(&now, &ahead, &push) - 2.5).abs() < 1e-12);
+        let turn = Jog { translation_m: [0.0; 3], rotation_rad: [0.0, 0.0, 0.1], frame: JogFrame::Tool };
+        let turned =
+            Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_scaled_axis(Vector3::z() * 0.05));
+        assert!((steps_ahead(&now, &turned, &turn) - 0.5).abs() < 1e-9);
+    }
+}
