@@ -24,12 +24,12 @@ struct Tmux {
 }
 
 impl Tmux {
-    fn start(dir: &Path, library: &Path) -> Self {
+    fn start(dir: &Path, library: &Path, scene: &str) -> Self {
         // A socket per server: a server that is being killed may still hold the last one.
         static SERVERS: AtomicUsize = AtomicUsize::new(0);
         let socket = dir.join(format!("tmux-{}.sock", SERVERS.fetch_add(1, Ordering::Relaxed)));
         let command = format!(
-            "{} record --library {} --scene rope:1:3; echo \"lfd exited with $?\"; sleep 600",
+            "{} record --library {} --scene {scene}; echo \"lfd exited with $?\"; sleep 600",
             env!("CARGO_BIN_EXE_lfd"),
             library.display()
         );
@@ -96,7 +96,8 @@ impl Tmux {
     fn wait_exit(&self, timeout: Duration) -> String {
         let screen = self.wait_for("lfd exited with ", timeout);
         let at = screen.find("lfd exited with ").unwrap_or(0) + "lfd exited with ".len();
-        screen[at..].split_whitespace().next().unwrap_or_default().to_owned()
+        // A killed recorder leaves its screen behind: the status is the digits alone.
+        screen[at..].chars().take_while(char::is_ascii_digit).collect()
     }
 
     /// Sends `signal` to the recorder (the pane's shell's child).
@@ -133,7 +134,7 @@ const START: Duration = Duration::from_mins(3);
 fn a_demo_recorded_with_keys_is_saved_found_and_played_back() {
     let dir = tempfile::tempdir().unwrap();
     let library = dir.path().join("library");
-    let tmux = Tmux::start(dir.path(), &library);
+    let tmux = Tmux::start(dir.path(), &library, "rope:1:3");
     tmux.wait_for("rope:1:3 |", START);
     tmux.wait_for("head camera", START);
     tmux.keys(&["Space"]);
@@ -181,7 +182,7 @@ fn a_recorder_killed_mid_recording_leaves_a_recoverable_demo_and_sigterm_ends_it
     let dir = tempfile::tempdir().unwrap();
     let library = dir.path().join("library");
     let lib = library.to_str().unwrap();
-    let tmux = Tmux::start(dir.path(), &library);
+    let tmux = Tmux::start(dir.path(), &library, "rope:1:3");
     tmux.wait_for("rope:1:3 |", START);
     tmux.keys(&["Space"]);
     tmux.wait_for("REC teleop-", Duration::from_secs(30));
@@ -203,7 +204,7 @@ fn a_recorder_killed_mid_recording_leaves_a_recoverable_demo_and_sigterm_ends_it
     // SIGTERM: the recorder ends by itself with status 0; the recording it had going
     // stays recoverable.
     drop(tmux);
-    let tmux = Tmux::start(dir.path(), &library);
+    let tmux = Tmux::start(dir.path(), &library, "rope:1:3");
     tmux.wait_for("rope:1:3 |", START);
     tmux.keys(&["Space"]);
     tmux.wait_for("REC teleop-", Duration::from_secs(30));
@@ -213,4 +214,30 @@ fn a_recorder_killed_mid_recording_leaves_a_recoverable_demo_and_sigterm_ends_it
     let o = lfd(&["demos", "--library", lib, "recover"]);
     assert!(o.status.success(), "{}", text(&o));
     assert_eq!(demos(&library).len(), 2);
+}
+
+#[test]
+fn the_transfer_screen_ranks_the_library_plays_the_transfer_and_judges_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let library = dir.path().join("library");
+    let lib = library.to_str().unwrap();
+    let o = lfd(&["demos", "--library", lib, "synthesize", "--step", "1", "--count", "2"]);
+    assert!(o.status.success(), "{}", text(&o));
+    // A scene whose best demo the robot can follow (seen in `lfd transfer`).
+    let tmux = Tmux::start(dir.path(), &library, "rope:1:5");
+    tmux.wait_for("rope:1:5 |", START);
+    tmux.keys(&["BTab", "Enter"]);
+    tmux.wait_for("ranked 2 demos", Duration::from_secs(60));
+    tmux.wait_for("playing transfer of rope-step1-", Duration::from_secs(30));
+    // The transfer plays with the playback's keys: paused, it stays where it is.
+    tmux.keys(&["Space"]);
+    let paused = tmux.wait_for("paused transfer of", Duration::from_secs(10));
+    std::thread::sleep(Duration::from_secs(1));
+    assert!(tmux.screen().contains("paused transfer of"), "{paused}");
+    tmux.keys(&["Space"]);
+    let screen = tmux.wait_for("knot determinant", Duration::from_mins(1));
+    assert!(screen.contains("SUCCESS") || screen.contains("FAILURE"), "{screen}");
+    assert!(screen.contains("> 1 rope-step1-"), "the chosen demo is marked: {screen}");
+    tmux.keys(&["q"]);
+    assert_eq!(tmux.wait_exit(Duration::from_secs(20)), "0");
 }
