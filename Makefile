@@ -25,6 +25,16 @@ setup:
 	@scripts/setup-tools.sh
 	@mkdir -p "$(CARGO_TARGET_DIR)"
 	@if [ -L target ] || [ ! -e target ]; then ln -sfn "$(CARGO_TARGET_DIR)" target; fi
+	@# Clones share the build directory, and cargo reuses a crate built in another clone
+	@# whose sources are no newer, with that clone's paths compiled in (fixtures, the
+	@# shipped model). Our own crates are rebuilt when the checkout changes; their
+	@# dependencies stay cached.
+	@stamp="$(CARGO_TARGET_DIR)/.checkout"; \
+	if [ "$$(cat "$$stamp" 2>/dev/null)" != "$(CURDIR)" ]; then \
+		echo "setup: a new checkout: rebuilding lfd's own crates"; \
+		$(CARGO) clean -q -p lfd -p lfd-registration -p lfd-robot -p lfd-demos -p lfd-appearance; \
+		echo "$(CURDIR)" > "$$stamp"; \
+	fi
 
 build: setup
 	$(CARGO) build --release -p lfd
@@ -41,13 +51,14 @@ reference: setup
 	$(PY) python/reference/tps_reference.py selftest
 	scripts/check-fixtures.sh $(PY)
 
-## bench: criterion benchmarks, `lfd bench` (registration, robot, demos, appearance), the NumPy reference timing
+## bench: criterion benchmarks, `lfd bench` (registration, robot, demos, appearance, record), the NumPy reference timing
 bench: build
 	$(CARGO) bench -p lfd-registration --bench registration
 	"$(CARGO_TARGET_DIR)/release/lfd" bench registration
 	"$(CARGO_TARGET_DIR)/release/lfd" bench robot
 	"$(CARGO_TARGET_DIR)/release/lfd" bench demos
 	"$(CARGO_TARGET_DIR)/release/lfd" bench appearance
+	"$(CARGO_TARGET_DIR)/release/lfd" bench record
 	$(PY) python/reference/tps_reference.py bench --points 60 150
 
 ## demo: the main job on the built-in default

@@ -18,18 +18,19 @@ fn text(o: &Output) -> String {
     format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
 
-/// A tmux server of its own (its own socket) with one 100x30 window running the recorder.
+/// A tmux server of its own (its own socket) with one plain 80x24 window running the
+/// recorder.
 struct Tmux {
     socket: PathBuf,
 }
 
 impl Tmux {
-    fn start(dir: &Path, library: &Path, scene: &str) -> Self {
+    fn start(dir: &Path, library: &Path, scene: &str, extra: &str) -> Self {
         // A socket per server: a server that is being killed may still hold the last one.
         static SERVERS: AtomicUsize = AtomicUsize::new(0);
         let socket = dir.join(format!("tmux-{}.sock", SERVERS.fetch_add(1, Ordering::Relaxed)));
         let command = format!(
-            "{} record --library {} --scene {scene}; echo \"lfd exited with $?\"; sleep 600",
+            "{} record --library {} --scene {scene} {extra}; echo \"lfd exited with $?\"; sleep 600",
             env!("CARGO_BIN_EXE_lfd"),
             library.display()
         );
@@ -42,9 +43,9 @@ impl Tmux {
             "-s",
             "lfd",
             "-x",
-            "100",
+            "80",
             "-y",
-            "30",
+            "24",
             "-e",
             "TERM=xterm-256color",
             &command,
@@ -92,6 +93,19 @@ impl Tmux {
         self.wait_for(what, Duration::from_secs(10))
     }
 
+    /// Waits until `done` holds of the screen; returns the screen.
+    fn wait_until(&self, timeout: Duration, done: impl Fn(&str) -> bool) -> String {
+        let until = Instant::now() + timeout;
+        loop {
+            let screen = self.screen();
+            if done(&screen) {
+                return screen;
+            }
+            assert!(Instant::now() < until, "not there within {timeout:?}; the screen:\n{screen}");
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    }
+
     /// Waits until the recorder has ended; returns its exit status.
     fn wait_exit(&self, timeout: Duration) -> String {
         let screen = self.wait_for("lfd exited with ", timeout);
@@ -121,6 +135,18 @@ fn header_number(screen: &str, unit: &str) -> Option<f64> {
     before.split_whitespace().last()?.parse().ok()
 }
 
+/// The seconds played of the playback bar (`paused 1.2 / 4.5 s x1 NAME`), -1 without.
+fn playback_secs(screen: &str) -> f64 {
+    screen
+        .lines()
+        .find_map(|l| {
+            let words: Vec<&str> = l.split_whitespace().collect();
+            let slash = words.iter().position(|w| *w == "/")?;
+            words.get(slash.checked_sub(1)?)?.trim_start_matches(|c: char| !c.is_ascii_digit()).parse().ok()
+        })
+        .unwrap_or(-1.0)
+}
+
 fn demos(library: &Path) -> Vec<Value> {
     let o = lfd(&["demos", "--library", library.to_str().expect("a UTF-8 path"), "list", "--json"]);
     assert!(o.status.success(), "{}", text(&o));
@@ -134,7 +160,7 @@ const START: Duration = Duration::from_mins(3);
 fn a_demo_recorded_with_keys_is_saved_found_and_played_back() {
     let dir = tempfile::tempdir().unwrap();
     let library = dir.path().join("library");
-    let tmux = Tmux::start(dir.path(), &library, "rope:1:3");
+    let tmux = Tmux::start(dir.path(), &library, "rope:1:3", "");
     tmux.wait_for("rope:1:3 |", START);
     tmux.wait_for("head camera", START);
     tmux.keys(&["Space"]);
@@ -158,6 +184,15 @@ fn a_demo_recorded_with_keys_is_saved_found_and_played_back() {
     assert!(screen.contains("teleop-"), "{screen}");
     tmux.keys(&["p"]);
     tmux.wait_for("playing teleop-", Duration::from_mins(1));
+    // Paused, seeked forward, then back (the scene is rebuilt and replayed to there).
+    tmux.keys(&["Space"]);
+    let at = playback_secs(&tmux.wait_for("paused ", Duration::from_secs(10)));
+    tmux.keys(&["Right"]);
+    let forward = tmux.wait_until(Duration::from_secs(20), |s| playback_secs(s) > at + 0.9);
+    tmux.keys(&["Left"]);
+    let back = tmux.wait_until(Duration::from_mins(1), |s| playback_secs(s) < playback_secs(&forward) - 0.9);
+    assert!(back.contains("paused "), "still paused after seeking: {back}");
+    tmux.keys(&["Space"]);
     tmux.wait_for("played to the end", Duration::from_mins(1));
     tmux.keys(&["q"]);
     assert_eq!(tmux.wait_exit(Duration::from_secs(20)), "0");
@@ -182,7 +217,7 @@ fn a_recorder_killed_mid_recording_leaves_a_recoverable_demo_and_sigterm_ends_it
     let dir = tempfile::tempdir().unwrap();
     let library = dir.path().join("library");
     let lib = library.to_str().unwrap();
-    let tmux = Tmux::start(dir.path(), &library, "rope:1:3");
+    let tmux = Tmux::start(dir.path(), &library, "rope:1:3", "");
     tmux.wait_for("rope:1:3 |", START);
     tmux.keys(&["Space"]);
     tmux.wait_for("REC teleop-", Duration::from_secs(30));
@@ -204,7 +239,7 @@ fn a_recorder_killed_mid_recording_leaves_a_recoverable_demo_and_sigterm_ends_it
     // SIGTERM: the recorder ends by itself with status 0; the recording it had going
     // stays recoverable.
     drop(tmux);
-    let tmux = Tmux::start(dir.path(), &library, "rope:1:3");
+    let tmux = Tmux::start(dir.path(), &library, "rope:1:3", "");
     tmux.wait_for("rope:1:3 |", START);
     tmux.keys(&["Space"]);
     tmux.wait_for("REC teleop-", Duration::from_secs(30));
@@ -224,20 +259,30 @@ fn the_transfer_screen_ranks_the_library_plays_the_transfer_and_judges_it() {
     let o = lfd(&["demos", "--library", lib, "synthesize", "--step", "1", "--count", "2"]);
     assert!(o.status.success(), "{}", text(&o));
     // A scene whose best demo the robot can follow (seen in `lfd transfer`).
-    let tmux = Tmux::start(dir.path(), &library, "rope:1:5");
+    let rrd = dir.path().join("record.rrd");
+    let tmux = Tmux::start(dir.path(), &library, "rope:1:5", &format!("--save {}", rrd.display()));
     tmux.wait_for("rope:1:5 |", START);
     tmux.keys(&["BTab", "Enter"]);
-    tmux.wait_for("ranked 2 demos", Duration::from_secs(60));
+    tmux.wait_for("ranked 2 demos", Duration::from_mins(1));
     tmux.wait_for("playing transfer of rope-step1-", Duration::from_secs(30));
     // The transfer plays with the playback's keys: paused, it stays where it is.
     tmux.keys(&["Space"]);
-    let paused = tmux.wait_for("paused transfer of", Duration::from_secs(10));
+    let paused = tmux.wait_for("paused ", Duration::from_secs(10));
     std::thread::sleep(Duration::from_secs(1));
-    assert!(tmux.screen().contains("paused transfer of"), "{paused}");
+    assert_eq!(playback_secs(&tmux.screen()), playback_secs(&paused), "a paused transfer stays where it is");
     tmux.keys(&["Space"]);
     let screen = tmux.wait_for("knot determinant", Duration::from_mins(1));
     assert!(screen.contains("SUCCESS") || screen.contains("FAILURE"), "{screen}");
     assert!(screen.contains("> 1 rope-step1-"), "the chosen demo is marked: {screen}");
     tmux.keys(&["q"]);
     assert_eq!(tmux.wait_exit(Duration::from_secs(20)), "0");
+    // The session was streamed to Rerun: camera, arms, rope, and the transfer's stages.
+    let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join("../.venv/bin/rerun");
+    let verify = Command::new(&venv).args(["rrd", "verify"]).arg(&rrd).output().expect("rerun rrd verify");
+    assert!(verify.status.success(), "rerun rrd verify: {}", text(&verify));
+    let printed = Command::new(&venv).args(["rrd", "print", "--verbose"]).arg(&rrd).output().expect("rerun rrd print");
+    let printed = text(&printed);
+    for entity in ["camera/image", "world/robot/arms", "world/rope", "ranking"] {
+        assert!(printed.contains(entity), "no `{entity}` in the recording");
+    }
 }

@@ -5,6 +5,7 @@
 use std::cell::Cell;
 use std::io::Write;
 use std::rc::Rc;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
@@ -21,6 +22,7 @@ use crate::pipeline::config::TransferConfig;
 use crate::pipeline::viz::Sink;
 use crate::tui::app::{App, AppEvent};
 use crate::tui::keys::Keymap;
+use crate::tui::messages::{CameraImage, Update};
 use crate::tui::view::render;
 use crate::tui::{SimThread, Start};
 
@@ -44,7 +46,8 @@ struct Redraw {
     rows: u16,
     backend: &'static str,
     frames_per_sec: f64,
-    bytes_per_frame: f64,
+    /// Bytes sent to the terminal for a frame whose every camera cell changed.
+    bytes_per_image: f64,
 }
 
 #[derive(Debug, Serialize)]
@@ -54,6 +57,7 @@ struct Report {
     latency_ms_max: f64,
     jogs_moved: usize,
     jogs: usize,
+    camera_images_per_sec: f64,
     redraw: Vec<Redraw>,
 }
 
@@ -113,29 +117,31 @@ pub fn run(args: &RecordArgs) -> Result<()> {
     latencies.sort_by(f64::total_cmp);
     let quantile = |q: f64| latencies[((latencies.len() - 1) as f64 * q).round() as usize];
     let mut redraw = Vec::new();
+    let mut camera_hz = Vec::new();
     for (columns, rows) in [(80, 24), (160, 48)] {
         let area = Rect::new(0, 0, columns, rows);
         let mut memory = Terminal::new(TestBackend::new(columns, rows))?;
-        let rate = measure(&mut app, &sim, args.secs, |app| {
+        let (rate, images) = measure(&mut app, &sim, args.secs, |app| {
             memory.draw(|f| render(app, &pr2, f)).map(|_| ()).map_err(anyhow::Error::from)
         })?;
-        redraw.push(Redraw { columns, rows, backend: "test (cells only)", frames_per_sec: rate, bytes_per_frame: 0.0 });
+        camera_hz.push(images);
+        redraw.push(Redraw { columns, rows, backend: "test (cells only)", frames_per_sec: rate, bytes_per_image: 0.0 });
         let sent = Rc::new(Cell::new(0));
         let mut terminal = Terminal::with_options(
             CrosstermBackend::new(Counter(Rc::clone(&sent))),
             TerminalOptions { viewport: Viewport::Fixed(area) },
         )?;
-        let rate = measure(&mut app, &sim, args.secs, |app| {
+        let (rate, images) = measure(&mut app, &sim, args.secs, |app| {
             terminal.draw(|f| render(app, &pr2, f)).map(|_| ()).map_err(anyhow::Error::from)
         })?;
-        let frames = rate * args.secs;
-        let bytes = sent.get() as f64 / frames.max(1.0);
+        camera_hz.push(images);
+        let bytes = worst_case_bytes(&mut app, &pr2, &mut terminal, &sent)?;
         redraw.push(Redraw {
             columns,
             rows,
             backend: "crossterm (escape codes)",
             frames_per_sec: rate,
-            bytes_per_frame: bytes,
+            bytes_per_image: bytes,
         });
     }
     sim.stop();
@@ -145,6 +151,7 @@ pub fn run(args: &RecordArgs) -> Result<()> {
         latency_ms_max: quantile(1.0),
         jogs_moved: latencies.len(),
         jogs: args.jogs as usize,
+        camera_images_per_sec: camera_hz.iter().sum::<f64>() / camera_hz.len() as f64,
         redraw,
     };
     if args.json {
@@ -154,6 +161,7 @@ pub fn run(args: &RecordArgs) -> Result<()> {
             "key press to arm motion: median {:.0} ms, p95 {:.0} ms, max {:.0} ms ({} of {} jogs moved)",
             report.latency_ms_median, report.latency_ms_p95, report.latency_ms_max, report.jogs_moved, report.jogs
         );
+        println!("camera images reaching the screen: {:.1} per second", report.camera_images_per_sec);
         for r in &report.redraw {
             println!(
                 "redraw {}x{} {}: {:.0} frames/s{}",
@@ -161,34 +169,63 @@ pub fn run(args: &RecordArgs) -> Result<()> {
                 r.rows,
                 r.backend,
                 r.frames_per_sec,
-                if r.bytes_per_frame > 0.0 { format!(", {:.0} bytes/frame", r.bytes_per_frame) } else { String::new() }
+                if r.bytes_per_image > 0.0 {
+                    format!(", {:.1} kB when every camera cell changes", r.bytes_per_image / 1e3)
+                } else {
+                    String::new()
+                }
             );
         }
     }
     Ok(())
 }
 
-/// Redraws as fast as it can for `secs` while the simulator's updates keep coming.
-fn measure(app: &mut App, sim: &SimThread, secs: f64, mut draw: impl FnMut(&App) -> Result<()>) -> Result<f64> {
+/// Bytes a redraw sends when every cell of the camera changes: the last image and its
+/// negative, one after the other.
+fn worst_case_bytes(
+    app: &mut App,
+    pr2: &Pr2,
+    terminal: &mut Terminal<CrosstermBackend<Counter>>,
+    sent: &Rc<Cell<u64>>,
+) -> Result<f64> {
+    let Some(image) = app.camera.clone() else { bail!("no camera image to draw") };
+    let negative = Arc::new(CameraImage { rgb: image.rgb.iter().map(|v| 255 - v).collect(), ..(*image).clone() });
+    let frames = 50;
+    let before = sent.get();
+    for k in 0..frames {
+        app.camera = Some(if k % 2 == 0 { Arc::clone(&negative) } else { Arc::clone(&image) });
+        terminal.draw(|f| render(app, pr2, f))?;
+    }
+    app.camera = Some(image);
+    Ok((sent.get() - before) as f64 / f64::from(frames))
+}
+
+/// Redraws as fast as it can for `secs` while the simulator's updates keep coming;
+/// returns redraws and camera images per second.
+fn measure(app: &mut App, sim: &SimThread, secs: f64, mut draw: impl FnMut(&App) -> Result<()>) -> Result<(f64, f64)> {
     let start = Instant::now();
-    let mut frames = 0u32;
+    let (mut frames, mut images) = (0u32, 0u32);
     while start.elapsed().as_secs_f64() < secs {
-        pump(app, sim, Duration::ZERO);
+        images += pump(app, sim, Duration::ZERO);
         draw(app)?;
         frames += 1;
     }
-    Ok(f64::from(frames) / start.elapsed().as_secs_f64())
+    let elapsed = start.elapsed().as_secs_f64();
+    Ok((f64::from(frames) / elapsed, f64::from(images) / elapsed))
 }
 
-/// Feeds the simulator's updates to the app for `wait`.
-fn pump(app: &mut App, sim: &SimThread, wait: Duration) {
+/// Feeds the simulator's updates to the app for `wait`; returns how many were camera
+/// images.
+fn pump(app: &mut App, sim: &SimThread, wait: Duration) -> u32 {
     let until = Instant::now() + wait;
+    let mut images = 0;
     loop {
         while let Ok(update) = sim.updates.try_recv() {
+            images += u32::from(matches!(update, Update::Camera(_)));
             app.update(AppEvent::Sim(update));
         }
         if Instant::now() >= until {
-            return;
+            return images;
         }
         std::thread::sleep(Duration::from_millis(2));
     }

@@ -12,7 +12,7 @@ use lfd_robot::teleop::{Jog, JogFrame};
 use ratatui::crossterm::event::{KeyCode, KeyEvent};
 
 use super::keys::{Action, JogAxis, Keymap, Scope};
-use super::worker::{CameraImage, Control, Level, PlaybackState, Recording, Request, RobotState, Update};
+use super::messages::{CameraImage, Control, Level, PlaybackState, Recording, Request, RobotState, Update};
 use crate::pipeline::select::Ranked;
 
 /// Jog step sizes: translation (metres) and rotation (degrees), smallest first.

@@ -7,7 +7,7 @@ use ratatui::layout::Rect;
 use ratatui::style::Color;
 use ratatui::widgets::Widget;
 
-use super::worker::CameraImage;
+use super::messages::CameraImage;
 
 /// The widget.
 pub struct CameraView<'a> {

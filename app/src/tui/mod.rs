@@ -9,6 +9,7 @@
 pub mod app;
 pub mod image;
 pub mod keys;
+pub mod messages;
 pub mod terminal;
 pub mod view;
 pub mod worker;
@@ -30,7 +31,8 @@ use lfd_robot::sim::pybullet::PyBullet;
 use ratatui::crossterm::event::{self, Event, KeyEvent, KeyEventKind};
 
 use self::app::{App, AppEvent};
-use self::worker::{Level, Request, Setup, Update, Worker};
+use self::messages::{Level, Request, Update};
+use self::worker::{Setup, Worker};
 use crate::pipeline::config::TransferConfig;
 use crate::pipeline::viz::{Sink, Viz};
 
@@ -199,11 +201,11 @@ fn event_loop(
         }
     };
     while !app.quit {
+        let next = Instant::now() + period;
         terminal.draw(|f| view::render(app, pr2, f)).context("drawing")?;
         if let Some(fps) = rate.tick() {
             app.fps = Some(fps);
         }
-        let next = Instant::now() + period;
         while let Some(wait) = next.checked_duration_since(Instant::now()) {
             match keys.recv_timeout(wait) {
                 Ok(Ok(key)) => send(app.update(AppEvent::Key(key))),

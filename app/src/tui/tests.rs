@@ -12,8 +12,8 @@ use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
 use super::app::{App, AppEvent, Modal, Screen};
 use super::keys::Keymap;
+use super::messages::{ArmState, CameraImage, Control, Level, PlaybackState, Recording, Request, RobotState, Update};
 use super::view::render;
-use super::worker::{ArmState, CameraImage, Control, Level, PlaybackState, Recording, Request, RobotState, Update};
 use crate::pipeline::select::Ranked;
 
 fn pr2() -> Pr2 {

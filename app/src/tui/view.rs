@@ -14,7 +14,7 @@ use ratatui::widgets::{Block, Borders, Clear, Gauge, Paragraph, Row, Table, Wrap
 use super::app::{App, FORM_FIELDS, Modal, STEPS, Screen};
 use super::image::CameraView;
 use super::keys::{Action, Scope};
-use super::worker::{Level, PlaybackState, Recording};
+use super::messages::{Level, PlaybackState, Recording};
 use crate::cmd::demos::utc;
 
 /// The smallest terminal the recorder draws in.
@@ -239,13 +239,14 @@ fn render_playback_bar(playback: Option<&PlaybackState>, frame: &mut Frame, area
         return;
     };
     let ratio = if p.duration_secs > 0.0 { (p.elapsed_secs / p.duration_secs).clamp(0.0, 1.0) } else { 1.0 };
+    // The title last: a narrow bar cuts it, not the times.
     let label = format!(
-        "{} {}  {:.1} / {:.1} s  x{}",
+        "{} {:.1} / {:.1} s x{} {}",
         if p.paused { "paused" } else { "playing" },
-        p.title,
         p.elapsed_secs,
         p.duration_secs,
-        p.speed
+        p.speed,
+        p.title
     );
     frame.render_widget(Gauge::default().ratio(ratio).label(label).gauge_style(Style::new().fg(Color::Blue)), area);
 }

@@ -7,7 +7,7 @@
 //! more than a step from its last target is dropped, so a held key (its auto-repeat)
 //! moves the arm continuously and stops within a step of the key's release.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -25,224 +25,33 @@ use lfd_robot::sim::{Held, Simulator, Table};
 use lfd_robot::teleop::{Jog, MotionParams, home, jogged, solve_tool_ik, tool_pose};
 use nalgebra::Isometry3;
 
+use super::messages::{ArmState, CameraImage, Control, Level, PlaybackState, Recording, Request, RobotState, Update};
 use crate::cmd::demos::utc;
 use crate::pipeline::config::TransferConfig;
 use crate::pipeline::execute::recorded;
 use crate::pipeline::observe::Observer;
 use crate::pipeline::perceive::{demo_scene, label_frame};
 use crate::pipeline::recorder::{Recorder, SAMPLE_HZ, arm_specs};
-use crate::pipeline::select::Ranked;
 use crate::pipeline::synthesize::ROPE_TASK;
 use crate::pipeline::transfer::{TestScene, choose, judge, prepare};
 use crate::pipeline::viz::{Viz, WORLD_HZ, WorldLog};
 
 /// Simulator ticks per wall-clock second.
 pub const TICK_HZ: f64 = 60.0;
-/// Camera frames per second sent to the screen.
-pub const CAMERA_HZ: f64 = 10.0;
+/// Camera frames per second sent to the screen (rendering takes about a third of their
+/// period).
+pub const CAMERA_HZ: f64 = 12.0;
 /// The most simulated time one tick may advance, seconds: a slow tick slows the world
 /// rather than making it jump.
 const MAX_TICK_SECS: f64 = 0.1;
 /// A single step of a paused playback, seconds (one recorded sample).
 pub const SINGLE_STEP_SECS: f64 = 0.05;
+/// Seconds a demo's playback runs on after its last sample, for the rope to settle.
+const PLAYBACK_SETTLE_SECS: f64 = 1.0;
 /// A motion that has not arrived after this long is given up (the arm is blocked).
 const GOAL_TIMEOUT: Duration = Duration::from_secs(3);
 /// Tool motion that counts as the arm having started to move, metres.
 const MOVED_M: f64 = 5e-4;
-
-/// What the screen asks of the simulator.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Request {
-    /// Jog `arm` by `jog`, asked at `sent`.
-    Jog {
-        /// The arm.
-        arm: Arm,
-        /// One step.
-        jog: Jog,
-        /// When the key was pressed.
-        sent: Instant,
-    },
-    /// Open the gripper if closed, close it if open.
-    Gripper(Arm),
-    /// Move the arm home.
-    Home(Arm),
-    /// Rebuild the world with the generated scene `rope:STEP:SEED`.
-    Scene {
-        /// Rope step.
-        step: u32,
-        /// Seed.
-        seed: u64,
-    },
-    /// Start recording a demo from the scene as it is now.
-    StartRecording,
-    /// Mark the start of a segment in the recording.
-    Mark,
-    /// Stop sampling; the recording waits to be saved or discarded.
-    StopRecording,
-    /// Save the stopped recording.
-    Save {
-        /// Task.
-        task: String,
-        /// Step.
-        step: String,
-        /// Notes.
-        notes: String,
-    },
-    /// Discard the stopped recording.
-    Discard,
-    /// Play a demo file back.
-    Play(PathBuf),
-    /// Generate a test scene, select a demo and play its warped trajectory.
-    Transfer {
-        /// Rope step.
-        step: u32,
-        /// Seed.
-        seed: u64,
-        /// Without the appearance prior.
-        no_prior: bool,
-    },
-    /// Control the playback.
-    Playback(Control),
-    /// Stop the thread (a recording in progress stays recoverable).
-    Quit,
-}
-
-/// Playback controls.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Control {
-    /// Pause or resume.
-    Pause,
-    /// Pause and advance one sample.
-    StepOnce,
-    /// Twice as fast.
-    Faster,
-    /// Half as fast.
-    Slower,
-    /// Seek by this many seconds.
-    Seek(f64),
-    /// Stop.
-    Stop,
-}
-
-/// One arm as the simulator has it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ArmState {
-    /// `world_from_tool`.
-    pub tool: Isometry3<f64>,
-    /// Gripper opening, metres.
-    pub gripper_m: f64,
-    /// What the gripper holds.
-    pub held: Option<Held>,
-    /// Joint positions, radians.
-    pub joints: Vec<f64>,
-}
-
-/// The robot now.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RobotState {
-    /// Simulated seconds.
-    pub sim_secs: f64,
-    /// Left, then right.
-    pub arms: [ArmState; 2],
-}
-
-/// A camera image.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct CameraImage {
-    /// Width, pixels.
-    pub width: u32,
-    /// Height, pixels.
-    pub height: u32,
-    /// RGB, row-major from the top left.
-    pub rgb: Vec<u8>,
-}
-
-/// What is being recorded.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Recording {
-    /// Nothing.
-    Idle,
-    /// Sampling.
-    Active {
-        /// The demo's id.
-        id: String,
-        /// Simulated seconds since the start.
-        elapsed_secs: f64,
-        /// Samples of each arm so far.
-        frames: usize,
-        /// Segment marks so far.
-        marks: usize,
-    },
-    /// Stopped, waiting to be saved or discarded.
-    Stopped {
-        /// The demo's id.
-        id: String,
-        /// Its task (as it would be saved).
-        task: String,
-        /// Its step.
-        step: String,
-        /// Simulated seconds recorded.
-        elapsed_secs: f64,
-        /// Samples of each arm.
-        frames: usize,
-    },
-}
-
-/// A playback in progress.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PlaybackState {
-    /// What plays: a demo's id, or the transfer of one.
-    pub title: String,
-    /// Seconds played.
-    pub elapsed_secs: f64,
-    /// Seconds in all.
-    pub duration_secs: f64,
-    /// Paused.
-    pub paused: bool,
-    /// Speed, times real time.
-    pub speed: f64,
-}
-
-/// How serious a message is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Level {
-    /// Information.
-    Info,
-    /// Something was refused or went wrong; the session goes on.
-    Error,
-}
-
-/// What the simulator tells the screen.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Update {
-    /// The robot now.
-    Robot(Box<RobotState>),
-    /// A new camera image.
-    Camera(Arc<CameraImage>),
-    /// The world holds this generated scene (`rope:STEP:SEED`), or is being rebuilt.
-    Scene {
-        /// The scene.
-        origin: String,
-        /// Still being built.
-        building: bool,
-    },
-    /// The recording's state.
-    Recording(Recording),
-    /// A demo was saved there.
-    Saved(PathBuf),
-    /// The playback's state; `None` when none runs.
-    Playback(Option<PlaybackState>),
-    /// A stage of the transfer.
-    TransferProgress(String),
-    /// The demos ranked for the test scene, and the one chosen.
-    Ranking(Vec<Ranked>, String),
-    /// The transfer's outcome, and whether it reached the step's goal.
-    TransferOutcome(String, bool),
-    /// The arm began to move this long after the jog that started it was sent.
-    Moved(Duration),
-    /// A message for the log.
-    Log(Level, String),
-}
 
 /// What the thread needs besides its simulator.
 pub struct Setup {
@@ -278,6 +87,7 @@ enum Rec {
 struct Playback {
     title: String,
     trajectories: Vec<JointTrajectory>,
+    settle_secs: f64,
     player: Player,
     /// The scene to rebuild for seeking back, and the arms' joints at the start.
     origin: Option<TestScene>,
@@ -611,8 +421,9 @@ impl<S: Simulator> Worker<S> {
             .collect();
         self.start_playback(Playback {
             title: demo.info.id.clone(),
-            player: Player::new(&self.sim, trajectories.clone(), 1.0)?,
+            player: Player::new(&self.sim, trajectories.clone(), PLAYBACK_SETTLE_SECS)?,
             trajectories,
+            settle_secs: PLAYBACK_SETTLE_SECS,
             origin,
             start,
             paused: false,
@@ -647,10 +458,12 @@ impl<S: Simulator> Worker<S> {
         self.setup.viz.trajectories(&chosen.planned);
         let start = Arm::BOTH.iter().map(|&a| Ok((a, self.sim.arm_joints(a)?, false))).collect::<Result<_>>()?;
         let trajectories = chosen.planned.trajectories;
+        let settle_secs = self.setup.config.execution.settle_secs;
         self.start_playback(Playback {
             title: format!("transfer of {id}"),
-            player: Player::new(&self.sim, trajectories.clone(), self.setup.config.execution.settle_secs)?,
+            player: Player::new(&self.sim, trajectories.clone(), settle_secs)?,
             trajectories,
+            settle_secs,
             origin: Some(scene),
             start,
             paused: false,
@@ -731,9 +544,7 @@ impl<S: Simulator> Worker<S> {
             bail!("cannot seek back in {title}: its scene cannot be rebuilt (no origin)");
         };
         self.rebuild_scene(step.number(), *seed)?;
-        let settle = playback.player.duration_secs()
-            - playback.trajectories.iter().map(JointTrajectory::duration_secs).fold(0.0, f64::max);
-        playback.player = Player::new(&self.sim, playback.trajectories.clone(), settle.max(0.0))?;
+        playback.player = Player::new(&self.sim, playback.trajectories.clone(), playback.settle_secs)?;
         self.start_playback(playback)
     }
 
@@ -850,8 +661,11 @@ impl<S: Simulator> Worker<S> {
         };
         let state = RobotState { sim_secs: self.sim.time_secs(), arms: [arm(Arm::Left)?, arm(Arm::Right)?] };
         self.send(Update::Robot(Box::new(state)));
-        if Instant::now() >= self.next_camera {
-            self.next_camera = Instant::now() + Duration::from_secs_f64(1.0 / CAMERA_HZ);
+        let now = Instant::now();
+        if now >= self.next_camera {
+            // At a fixed rate: the next frame is due a period after this one was, not
+            // after this one's rendering ends.
+            self.next_camera = (self.next_camera + Duration::from_secs_f64(1.0 / CAMERA_HZ)).max(now);
             let frame = self.sim.capture()?;
             let (width, height) = (frame.intrinsics.width, frame.intrinsics.height);
             self.setup.viz.camera(width, height, &frame.rgb);
