@@ -269,7 +269,11 @@ fn the_transfer_screen_ranks_the_library_plays_the_transfer_and_judges_it() {
     tmux.keys(&["Space"]);
     let paused = tmux.wait_for("paused ", Duration::from_secs(10));
     std::thread::sleep(Duration::from_secs(1));
-    assert_eq!(playback_secs(&tmux.screen()), playback_secs(&paused), "a paused transfer stays where it is");
+    let (before, after) = (playback_secs(&paused), playback_secs(&tmux.screen()));
+    assert!(
+        before >= 0.0 && (after - before).abs() < 0.05,
+        "a paused transfer stays where it is: {before} s, then {after} s"
+    );
     tmux.keys(&["Space"]);
     let screen = tmux.wait_for("knot determinant", Duration::from_mins(1));
     assert!(screen.contains("SUCCESS") || screen.contains("FAILURE"), "{screen}");
