@@ -42,6 +42,17 @@ pub struct Entry {
     pub mtime_ns: u128,
 }
 
+impl Entry {
+    /// The order demos are listed in: by task, step, date, then id.
+    #[must_use]
+    pub fn listing_order(a: &Entry, b: &Entry) -> std::cmp::Ordering {
+        fn key(e: &Entry) -> (&str, &str, u64, &str) {
+            (&e.info.task, &e.info.step, e.info.created_unix_ns, &e.info.id)
+        }
+        key(a).cmp(&key(b))
+    }
+}
+
 #[derive(Debug, Default, Serialize, Deserialize)]
 struct Index {
     version: u32,

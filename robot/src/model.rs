@@ -97,6 +97,12 @@ pub struct Chain {
 }
 
 impl Chain {
+    /// Each movable joint's velocity limit, base to tip, rad/s (m/s for prismatic).
+    #[must_use]
+    pub fn velocity_limits(&self) -> Vec<f64> {
+        self.joints.iter().map(|j| j.velocity_limit).collect()
+    }
+
     /// Number of movable joints.
     #[must_use]
     pub fn dof(&self) -> usize {

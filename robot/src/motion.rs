@@ -352,7 +352,7 @@ pub fn move_tool_line(
 ) -> Result<f64, RobotError> {
     let start = sim.arm_joints(arm)?;
     let joints = line_waypoints(sim, arm, &start, target, params.spacing_m, &params.ik)?;
-    let limits: Vec<f64> = sim.pr2().arm(arm).joints.iter().map(|j| j.velocity_limit).collect();
+    let limits = sim.pr2().arm(arm).velocity_limits();
     let mut times_secs = vec![0.0];
     times_secs.extend(smooth_times(&start, &joints, &limits, params.speed_fraction, params.min_duration_secs));
     let mut all = vec![start];

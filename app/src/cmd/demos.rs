@@ -110,9 +110,7 @@ fn warn_unreadable(unreadable: &[Unreadable]) {
 fn list(library: &Library, task: Option<&str>, json: bool) -> Result<()> {
     let (mut entries, unreadable) = library.entries()?;
     entries.retain(|e| task.is_none_or(|t| e.info.task == t));
-    entries.sort_by(|a, b| {
-        (&a.info.task, &a.info.step, a.info.created_unix_ns).cmp(&(&b.info.task, &b.info.step, b.info.created_unix_ns))
-    });
+    entries.sort_by(Entry::listing_order);
     warn_unreadable(&unreadable);
     if json {
         let demos: Vec<_> = entries.iter().map(entry_json).collect();

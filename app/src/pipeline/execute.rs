@@ -126,7 +126,7 @@ pub fn plan(sim: &impl Simulator, demo: &Demo, f: &Tps, table_top_m: f64, config
             }
         }
         let Some((by, start, joints, warped)) = solved else { bail!("{}", refusals.join("; and with the ")) };
-        let limits: Vec<f64> = sim.pr2().arm(by).joints.iter().map(|j| j.velocity_limit).collect();
+        let limits = sim.pr2().arm(by).velocity_limits();
         let lead_in = smooth_times(&start, &joints[..1], &limits, config.max_speed_fraction, config.lead_in_secs)[0];
         let (t0, t_end) = (samples[0].time_ns, samples[samples.len() - 1].time_ns);
         let demo_times: Vec<f64> = samples.iter().map(|s| (s.time_ns - t0) as f64 * 1e-9).collect();
@@ -177,13 +177,8 @@ pub fn recorded(demo: &Demo) -> Result<Vec<JointTrajectory>> {
 /// Stretches every trajectory's time after its lead-in by one factor so that no joint
 /// exceeds `max_fraction` of its velocity limit; returns the factor (at least 1).
 fn slow_down(sim: &impl Simulator, trajectories: &mut [JointTrajectory], max_fraction: f64) -> f64 {
-    let peak = trajectories
-        .iter()
-        .map(|t| {
-            let limits: Vec<f64> = sim.pr2().arm(t.arm).joints.iter().map(|j| j.velocity_limit).collect();
-            t.peak_speed_fraction(&limits)
-        })
-        .fold(0.0, f64::max);
+    let peak =
+        trajectories.iter().map(|t| t.peak_speed_fraction(&sim.pr2().arm(t.arm).velocity_limits())).fold(0.0, f64::max);
     let factor = (peak / max_fraction).max(1.0);
     if factor > 1.0 {
         for t in trajectories {

@@ -132,24 +132,39 @@ impl Chosen {
 /// Rebuilds the world with the test scene and labels what the camera sees of it.
 ///
 /// # Errors
-/// A scene that cannot be generated, a camera that sees nothing on the table, and
-/// simulator or model errors.
+/// As [`lay_out`] and [`see`].
 pub fn prepare(sim: &mut impl Simulator, scene: &TestScene, model: &PatchNet) -> Result<Seen> {
-    let table = Table::default();
+    let step = lay_out(sim, scene)?;
+    see(sim, step, model)
+}
+
+/// Rebuilds the world with the test scene: the rope generated, or laid along its centre
+/// line, and settled. Returns the step it starts.
+///
+/// # Errors
+/// A scene that cannot be generated, or a simulator error.
+pub fn lay_out(sim: &mut impl Simulator, scene: &TestScene) -> Result<RopeStep> {
     sim.reset()?;
-    let step = match scene {
+    match scene {
         TestScene::Generate { step, seed } => {
-            generate(sim, Task::Rope, &step.number().to_string(), *seed, &table)?;
-            *step
+            generate(sim, Task::Rope, &step.number().to_string(), *seed, &Table::default())?;
+            Ok(*step)
         }
         TestScene::Laid { step, centre_line } => {
             sim.add_rope(&RopeSpec::default(), centre_line)?;
             sim.step((SETTLE_SECS / sim.time_step_secs()) as usize)?;
-            *step
+            Ok(*step)
         }
-    };
+    }
+}
+
+/// What the camera sees of the world now, labelled, as the test scene of `step`.
+///
+/// # Errors
+/// A camera that sees nothing on the table, and simulator or model errors.
+pub fn see(sim: &mut impl Simulator, step: RopeStep, model: &PatchNet) -> Result<Seen> {
     let frame = sim.capture()?;
-    let labelled = label_frame(&frame, &table, model)?;
+    let labelled = label_frame(&frame, &Table::default(), model)?;
     if labelled.points.is_empty() {
         bail!("the camera sees nothing on the table");
     }

@@ -242,14 +242,7 @@ impl App {
     pub fn refresh_library(&mut self) {
         match self.library.entries() {
             Ok((mut entries, unreadable)) => {
-                entries.sort_by(|a, b| {
-                    (&a.info.task, &a.info.step, a.info.created_unix_ns, &a.info.id).cmp(&(
-                        &b.info.task,
-                        &b.info.step,
-                        b.info.created_unix_ns,
-                        &b.info.id,
-                    ))
-                });
+                entries.sort_by(Entry::listing_order);
                 self.entries = entries;
                 self.unreadable = unreadable.len();
             }
@@ -266,12 +259,7 @@ impl App {
             Update::Scene { origin, building } => self.scene = Some((origin, building)),
             Update::Recording(state) => self.recording = state,
             Update::Saved(_) => self.refresh_library(),
-            Update::Playback(state) => {
-                if state.is_none() && self.transfer.running && self.transfer.outcome.is_none() {
-                    self.transfer.running = false;
-                }
-                self.playback = state;
-            }
+            Update::Playback(state) => self.playback = state,
             Update::TransferProgress(text) => self.transfer.progress.push(text),
             Update::Ranking(ranking, chosen) => {
                 self.transfer.ranking = ranking;
@@ -282,13 +270,7 @@ impl App {
                 self.transfer.running = false;
             }
             Update::Moved(latency) => self.latency = Some(latency),
-            Update::Log(level, text) => {
-                if level == Level::Error && self.transfer.running && self.playback.is_none() {
-                    self.transfer.running = false;
-                    self.transfer.outcome = Some((text.clone(), false));
-                }
-                self.say(level, text);
-            }
+            Update::Log(level, text) => self.say(level, text),
         }
     }
 

@@ -198,10 +198,20 @@ pub enum Update {
     TransferProgress(String),
     /// The demos ranked for the test scene, and the one chosen.
     Ranking(Vec<Ranked>, String),
-    /// The transfer's outcome, and whether it reached the step's goal.
+    /// The transfer has ended: its outcome (or why it failed or was stopped), and whether
+    /// it reached the step's goal.
     TransferOutcome(String, bool),
     /// The arm began to move this long after the jog that started it was sent.
     Moved(Duration),
     /// A message for the log.
     Log(Level, String),
+}
+
+/// What a gripper holds, in words: `holds rope link 12`.
+#[must_use]
+pub fn holding(held: Held) -> String {
+    match held {
+        Held::RopeLink(k) => format!("holds rope link {k}"),
+        Held::TowelNodes(n) => format!("holds {n} towel nodes"),
+    }
 }

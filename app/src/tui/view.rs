@@ -14,7 +14,7 @@ use ratatui::widgets::{Block, Borders, Clear, Gauge, Paragraph, Row, Table, Wrap
 use super::app::{App, FORM_FIELDS, Modal, STEPS, Screen};
 use super::image::CameraView;
 use super::keys::{Action, Scope};
-use super::messages::{Level, PlaybackState, Recording};
+use super::messages::{Level, PlaybackState, Recording, holding};
 use crate::cmd::demos::utc;
 
 /// The smallest terminal the recorder draws in.
@@ -109,11 +109,7 @@ fn render_record(app: &App, pr2: &Pr2, frame: &mut Frame, area: Rect) {
                 pitch.to_degrees(),
                 yaw.to_degrees()
             )));
-            let held = match arm.held {
-                Some(lfd_robot::sim::Held::RopeLink(k)) => format!("holds rope link {k}"),
-                Some(lfd_robot::sim::Held::TowelNodes(n)) => format!("holds {n} towel nodes"),
-                None => "holds nothing".into(),
-            };
+            let held = arm.held.map_or_else(|| "holds nothing".into(), holding);
             lines.push(Line::from(format!("gripper {:.0} mm, {held}", arm.gripper_m * 1e3)));
             for (joint, q) in pr2.arm(app.arm).joints.iter().zip(&arm.joints) {
                 lines.push(joint_line(&joint.name, *q, joint.limits.as_ref().map(|l| (l.lower, l.upper))));

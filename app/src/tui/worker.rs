@@ -20,12 +20,13 @@ use lfd_robot::kinematics::IkParams;
 use lfd_robot::motion::{JointTrajectory, Player};
 use lfd_robot::pr2::{Arm, max_opening_m};
 use lfd_robot::scene::rope::RopeStep;
-use lfd_robot::scene::{Task, generate};
-use lfd_robot::sim::{Held, Simulator, Table};
+use lfd_robot::sim::{Simulator, Table};
 use lfd_robot::teleop::{Jog, MotionParams, home, jogged, solve_tool_ik, tool_pose};
 use nalgebra::Isometry3;
 
-use super::messages::{ArmState, CameraImage, Control, Level, PlaybackState, Recording, Request, RobotState, Update};
+use super::messages::{
+    ArmState, CameraImage, Control, Level, PlaybackState, Recording, Request, RobotState, Update, holding,
+};
 use crate::cmd::demos::utc;
 use crate::pipeline::config::TransferConfig;
 use crate::pipeline::execute::recorded;
@@ -33,7 +34,7 @@ use crate::pipeline::observe::Observer;
 use crate::pipeline::perceive::{demo_scene, label_frame};
 use crate::pipeline::recorder::{Recorder, SAMPLE_HZ, arm_specs};
 use crate::pipeline::synthesize::ROPE_TASK;
-use crate::pipeline::transfer::{TestScene, choose, judge, prepare};
+use crate::pipeline::transfer::{TestScene, choose, judge, lay_out, see};
 use crate::pipeline::viz::{Viz, WORLD_HZ, WorldLog};
 
 /// Simulator ticks per wall-clock second.
@@ -199,7 +200,13 @@ impl<S: Simulator> Worker<S> {
             Request::Save { task, step, notes } => self.save(&task, &step, &notes),
             Request::Discard => self.discard(),
             Request::Play(path) => self.play(&path),
-            Request::Transfer { step, seed, no_prior } => self.transfer(step, seed, no_prior),
+            Request::Transfer { step, seed, no_prior } => {
+                let started = self.transfer(step, seed, no_prior);
+                if let Err(e) = &started {
+                    self.send(Update::TransferOutcome(format!("{e:#}"), false));
+                }
+                started
+            }
             Request::Playback(control) => self.control(control),
             Request::Quit => Ok(()),
         }
@@ -225,8 +232,7 @@ impl<S: Simulator> Worker<S> {
         let origin = format!("rope:{step}:{seed}");
         self.send(Update::Scene { origin: origin.clone(), building: true });
         self.goal = None;
-        self.sim.reset()?;
-        generate(&mut self.sim, Task::Rope, &step.to_string(), seed, &self.table)
+        lay_out(&mut self.sim, &TestScene::Generate { step: RopeStep::from_number(step)?, seed })
             .with_context(|| format!("building the scene {origin}"))?;
         self.scene = (step, seed);
         self.next_world_secs = self.sim.time_secs();
@@ -269,11 +275,7 @@ impl<S: Simulator> Worker<S> {
             self.log(Level::Info, format!("{} gripper opens", arm.name()));
         } else {
             let held = self.sim.close_gripper(arm)?;
-            let what = match held {
-                Some(Held::RopeLink(k)) => format!("holds rope link {k}"),
-                Some(Held::TowelNodes(n)) => format!("holds {n} towel nodes"),
-                None => "closes on nothing".into(),
-            };
+            let what = held.map_or_else(|| "closes on nothing".into(), holding);
             self.log(Level::Info, format!("{} gripper {what}", arm.name()));
         }
         Ok(())
@@ -435,14 +437,10 @@ impl<S: Simulator> Worker<S> {
     fn transfer(&mut self, step: u32, seed: u64, no_prior: bool) -> Result<()> {
         self.no_recording("run a transfer")?;
         self.stop_playback();
-        let scene = TestScene::Generate { step: RopeStep::from_number(step)?, seed };
-        let origin = format!("rope:{step}:{seed}");
-        self.send(Update::TransferProgress(format!("building and labelling the test scene {origin}")));
-        self.send(Update::Scene { origin: origin.clone(), building: true });
-        let seen = prepare(&mut self.sim, &scene, &self.setup.model)?;
-        self.scene = (step, seed);
-        self.send(Update::Scene { origin, building: false });
-        self.publish()?;
+        let rope_step = RopeStep::from_number(step)?;
+        self.send(Update::TransferProgress(format!("building and labelling the test scene rope:{step}:{seed}")));
+        self.rebuild_scene(step, seed)?;
+        let seen = see(&mut self.sim, rope_step, &self.setup.model)?;
         self.setup.viz.scene(&seen.labelled);
         let updates = self.updates.clone();
         let chosen = choose(&self.sim, &seen, &self.setup.library, &self.setup.config, no_prior, &mut |m| {
@@ -464,11 +462,11 @@ impl<S: Simulator> Worker<S> {
             player: Player::new(&self.sim, trajectories.clone(), settle_secs)?,
             trajectories,
             settle_secs,
-            origin: Some(scene),
+            origin: Some(TestScene::Generate { step: rope_step, seed }),
             start,
             paused: false,
             speed: 1.0,
-            judge: Some(RopeStep::from_number(step)?),
+            judge: Some(rope_step),
         })
     }
 
@@ -489,8 +487,12 @@ impl<S: Simulator> Worker<S> {
     }
 
     fn stop_playback(&mut self) {
-        if self.playback.take().is_some() {
+        if let Some(stopped) = self.playback.take() {
             self.publish_playback();
+            if stopped.judge.is_some() {
+                let text = format!("{} stopped before the end: not judged", stopped.title);
+                self.send(Update::TransferOutcome(text, false));
+            }
         }
     }
 
