@@ -262,7 +262,22 @@ fn the_transfer_screen_ranks_the_library_plays_the_transfer_and_judges_it() {
     let rrd = dir.path().join("record.rrd");
     let tmux = Tmux::start(dir.path(), &library, "rope:1:5", &format!("--save {}", rrd.display()));
     tmux.wait_for("rope:1:5 |", START);
-    tmux.keys(&["BTab", "Enter"]);
+    // A stored scene is picked by its directory, a generated one by its name.
+    let stored = dir.path().join("stored");
+    let o =
+        lfd(&["scene", "generate", "--task", "rope", "--step", "1", "--seed", "9", "--out", stored.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    tmux.keys(&["BTab", "s"]);
+    tmux.wait_for("pick a test scene", Duration::from_secs(5));
+    tmux.keys(&["BSpace"; 8]);
+    tmux.run(&["send-keys", "-t", "lfd", "-l", stored.to_str().unwrap()]);
+    tmux.keys(&["Enter"]);
+    tmux.wait_for("laid from a stored scene", Duration::from_secs(30));
+    tmux.keys(&["s"]);
+    tmux.run(&["send-keys", "-t", "lfd", "-l", "rope:1:5"]);
+    tmux.keys(&["Enter"]);
+    tmux.wait_for("scene rope:1:5 |", Duration::from_secs(30));
+    tmux.keys(&["Enter"]);
     tmux.wait_for("ranked 2 demos", Duration::from_mins(1));
     tmux.wait_for("playing transfer of rope-step1-", Duration::from_secs(30));
     // The transfer plays with the playback's keys: paused, it stays where it is.

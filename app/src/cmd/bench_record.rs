@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use lfd_demos::Library;
 use lfd_robot::pr2::Pr2;
+use lfd_robot::scene::rope::RopeStep;
 use ratatui::backend::{CrosstermBackend, TestBackend};
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 use ratatui::layout::Rect;
@@ -19,6 +20,7 @@ use serde::Serialize;
 
 use super::synthesize::ROPE_MODEL;
 use crate::pipeline::config::TransferConfig;
+use crate::pipeline::transfer::TestScene;
 use crate::pipeline::viz::Sink;
 use crate::tui::app::{App, AppEvent};
 use crate::tui::keys::Keymap;
@@ -89,9 +91,9 @@ pub fn run(args: &RecordArgs) -> Result<()> {
         model: ROPE_MODEL.into(),
         config: TransferConfig::default(),
         sink: Sink::Off,
-        scene: (1, 1),
+        scene: TestScene::Generate { step: RopeStep::NoCrossing, seed: 1 },
     })?;
-    let mut app = App::new(library, Keymap::default(), (1, 1));
+    let mut app = App::new(library, Keymap::default(), (RopeStep::NoCrossing, 1));
     let pr2 = Pr2::builtin()?;
     // Until the scene is built and the camera has been seen.
     pump_until(&mut app, &sim, Duration::from_mins(1), |a| {

@@ -10,7 +10,7 @@ use super::demos::library_root;
 use super::synthesize::ROPE_MODEL;
 use super::transfer::ViewerArgs;
 use crate::pipeline::config::TransferConfig;
-use crate::pipeline::transfer::origin;
+use crate::pipeline::transfer::{TestScene, origin};
 use crate::tui::app::App;
 use crate::tui::keys::{Keymap, default_toml};
 use crate::tui::{self, Start};
@@ -57,11 +57,17 @@ pub fn run(args: &Args) -> Result<()> {
     let config = TransferConfig::load(args.config.as_deref())?;
     let (step, seed) = origin(&args.scene).with_context(|| format!("--scene {}", args.scene))?;
     let library = Library::new(library_root(args.library.as_deref()));
-    let app = App::new(library.clone(), keys, (step.number(), seed));
+    let app = App::new(library.clone(), keys, (step, seed));
     let log = args.log.clone().unwrap_or_else(|| cache_dir().join("record.log"));
     tui::run(
         app,
         &log,
-        Start { library, model: args.model.clone(), config, sink: args.viewer.sink(), scene: (step.number(), seed) },
+        Start {
+            library,
+            model: args.model.clone(),
+            config,
+            sink: args.viewer.sink(),
+            scene: TestScene::Generate { step, seed },
+        },
     )
 }

@@ -45,6 +45,29 @@ pub enum TestScene {
 }
 
 impl TestScene {
+    /// The step it starts.
+    #[must_use]
+    pub fn step(&self) -> RopeStep {
+        match self {
+            TestScene::Generate { step, .. } | TestScene::Laid { step, .. } => *step,
+        }
+    }
+
+    /// Its name when generated, `rope:STEP:SEED` (what a demo keeps as its `origin`).
+    #[must_use]
+    pub fn name(&self) -> Option<String> {
+        match self {
+            TestScene::Generate { step, seed } => Some(format!("rope:{}:{seed}", step.number())),
+            TestScene::Laid { .. } => None,
+        }
+    }
+
+    /// What to call it on screen.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        self.name().unwrap_or_else(|| format!("rope step {}, laid from a stored scene", self.step().number()))
+    }
+
     /// The generated scene `rope:STEP:SEED` (a demo's `origin`).
     ///
     /// # Errors

@@ -3,17 +3,20 @@
 //! Drawing only reads the state (`view`).
 
 use std::collections::VecDeque;
+use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use lfd_demos::{Entry, Library};
 use lfd_robot::pr2::Arm;
+use lfd_robot::scene::rope::RopeStep;
 use lfd_robot::teleop::{Jog, JogFrame};
 use ratatui::crossterm::event::{KeyCode, KeyEvent};
 
 use super::keys::{Action, JogAxis, Keymap, Scope};
 use super::messages::{CameraImage, Control, Level, PlaybackState, Recording, Request, RobotState, Update};
 use crate::pipeline::select::Ranked;
+use crate::pipeline::transfer::{TestScene, test_scene};
 
 /// Jog step sizes: translation (metres) and rotation (degrees), smallest first.
 pub const STEPS: [(f64, f64); 5] = [(0.002, 1.0), (0.005, 2.5), (0.01, 5.0), (0.02, 10.0), (0.05, 20.0)];
@@ -78,15 +81,15 @@ pub enum Modal {
     Delete(String),
     /// Quit, losing the unsaved recording?
     Quit,
+    /// Pick a test scene: the text typed so far.
+    Scene(String),
 }
 
 /// The transfer screen's state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TransferView {
-    /// Test scene step.
-    pub step: u32,
-    /// Test scene seed.
-    pub seed: u64,
+    /// The test scene.
+    pub scene: TestScene,
     /// Without the appearance prior.
     pub no_prior: bool,
     /// Stages so far.
@@ -121,7 +124,7 @@ pub struct App {
     /// The scene (`rope:STEP:SEED`) and whether it is still being built.
     pub scene: Option<(String, bool)>,
     /// The step and seed of the record screen's scenes.
-    pub scene_choice: (u32, u64),
+    pub scene_choice: (RopeStep, u64),
     /// The arm the keys drive.
     pub arm: Arm,
     /// The frame jogs are in.
@@ -159,9 +162,9 @@ pub struct App {
 }
 
 impl App {
-    /// A recorder on `library` with `keys`, its record screen on the scene `rope:STEP:SEED`.
+    /// A recorder on `library` with `keys`, its screens on the scene `rope:STEP:SEED`.
     #[must_use]
-    pub fn new(library: Library, keys: Keymap, scene: (u32, u64)) -> Self {
+    pub fn new(library: Library, keys: Keymap, scene: (RopeStep, u64)) -> Self {
         let mut app = Self {
             screen: Screen::Record,
             keys,
@@ -182,8 +185,7 @@ impl App {
             selected: 0,
             details: false,
             transfer: TransferView {
-                step: scene.0,
-                seed: scene.1,
+                scene: TestScene::Generate { step: scene.0, seed: scene.1 },
                 no_prior: false,
                 progress: Vec::new(),
                 ranking: Vec::new(),
@@ -312,15 +314,18 @@ impl App {
                     focus = (focus + FORM_FIELDS.len() - 1) % FORM_FIELDS.len();
                     self.modal = Some(Modal::Save { fields, focus });
                 }
-                KeyCode::Backspace => {
-                    fields[focus].pop();
+                code => {
+                    edit(&mut fields[focus], code);
                     self.modal = Some(Modal::Save { fields, focus });
                 }
-                KeyCode::Char(c) if !c.is_control() => {
-                    fields[focus].push(c);
-                    self.modal = Some(Modal::Save { fields, focus });
+            },
+            Modal::Scene(mut text) => match key.code {
+                KeyCode::Esc => {}
+                KeyCode::Enter => return self.pick_scene(&text),
+                code => {
+                    edit(&mut text, code);
+                    self.modal = Some(Modal::Scene(text));
                 }
-                _ => self.modal = Some(Modal::Save { fields, focus }),
             },
             Modal::Discard if yes => return vec![Request::Discard],
             Modal::Delete(id) if yes => {
@@ -396,22 +401,18 @@ impl App {
                 Recording::Stopped { .. } => self.modal = Some(Modal::Discard),
                 _ => self.say(Level::Error, "nothing to discard: no stopped recording".into()),
             },
-            Action::ResetScene => {
-                let (step, seed) = self.scene_choice;
-                return one(Request::Scene { step, seed });
-            }
+            Action::ResetScene => return one(self.record_scene()),
             Action::RandomScene => {
                 self.scene_choice.1 = fresh_seed(self.scene_choice.1);
-                let (step, seed) = self.scene_choice;
-                return one(Request::Scene { step, seed });
+                return one(self.record_scene());
             }
             Action::SceneStep => {
                 if self.screen == Screen::Transfer {
-                    self.transfer.step = self.transfer.step % 3 + 1;
+                    let t = &mut self.transfer;
+                    t.scene = TestScene::Generate { step: t.scene.step().next(), seed: seed_of(&t.scene) };
                 } else {
-                    self.scene_choice.0 = self.scene_choice.0 % 3 + 1;
-                    let (step, seed) = self.scene_choice;
-                    return one(Request::Scene { step, seed });
+                    self.scene_choice.0 = self.scene_choice.0.next();
+                    return one(self.record_scene());
                 }
             }
             Action::Up => self.selected = self.selected.saturating_sub(1),
@@ -427,8 +428,13 @@ impl App {
             },
             Action::Recover => self.recover(),
             Action::NewTestScene => {
-                self.transfer.seed = fresh_seed(self.transfer.seed);
-                return one(Request::Scene { step: self.transfer.step, seed: self.transfer.seed });
+                let t = &mut self.transfer;
+                t.scene = TestScene::Generate { step: t.scene.step(), seed: fresh_seed(seed_of(&t.scene)) };
+                return one(Request::Scene(t.scene.clone()));
+            }
+            Action::PickScene => {
+                let text = self.transfer.scene.name().unwrap_or_default();
+                self.modal = Some(Modal::Scene(text));
             }
             Action::RunTransfer => {
                 if self.transfer.running {
@@ -437,7 +443,7 @@ impl App {
                 }
                 let t = &mut self.transfer;
                 (t.progress, t.ranking, t.chosen, t.outcome, t.running) = (Vec::new(), Vec::new(), None, None, true);
-                return one(Request::Transfer { step: t.step, seed: t.seed, no_prior: t.no_prior });
+                return one(Request::Transfer { scene: t.scene.clone(), no_prior: t.no_prior });
             }
             Action::TogglePrior => self.transfer.no_prior = !self.transfer.no_prior,
             Action::Pause => return one(Request::Playback(Control::Pause)),
@@ -449,6 +455,33 @@ impl App {
             Action::Stop => return one(Request::Playback(Control::Stop)),
         }
         Vec::new()
+    }
+
+    /// The record screen's chosen scene, to build.
+    fn record_scene(&self) -> Request {
+        let (step, seed) = self.scene_choice;
+        Request::Scene(TestScene::Generate { step, seed })
+    }
+
+    /// The test scene named by `text`: a directory written by `lfd scene generate`, or
+    /// `rope:STEP:SEED`.
+    fn pick_scene(&mut self, text: &str) -> Vec<Request> {
+        let text = text.trim();
+        let picked =
+            if Path::new(text).is_dir() { test_scene(Some(Path::new(text)), None) } else { TestScene::generated(text) };
+        match picked {
+            Ok(scene) => {
+                self.transfer.scene = scene.clone();
+                vec![Request::Scene(scene)]
+            }
+            Err(e) => {
+                self.say(
+                    Level::Error,
+                    format!("test scene `{text}`: {e:#} (or a directory from `lfd scene generate`)"),
+                );
+                Vec::new()
+            }
+        }
     }
 
     fn jog(&self, axis: JogAxis) -> Request {
@@ -475,6 +508,25 @@ impl App {
             }
         }
         self.refresh_library();
+    }
+}
+
+/// Edits a text field with a key: characters add, backspace removes.
+fn edit(text: &mut String, code: KeyCode) {
+    match code {
+        KeyCode::Backspace => {
+            text.pop();
+        }
+        KeyCode::Char(c) if !c.is_control() => text.push(c),
+        _ => {}
+    }
+}
+
+/// A generated scene's seed; 0 for a laid one.
+fn seed_of(scene: &TestScene) -> u64 {
+    match scene {
+        TestScene::Generate { seed, .. } => *seed,
+        TestScene::Laid { .. } => 0,
     }
 }
 

@@ -99,6 +99,8 @@ pub enum Action {
     Recover,
     /// Generate a test scene from a new seed.
     NewTestScene,
+    /// Type the test scene: `rope:STEP:SEED` or a stored scene's directory.
+    PickScene,
     /// Run the transfer on the test scene.
     RunTransfer,
     /// Turn the appearance prior off or on.
@@ -158,6 +160,7 @@ fn table() -> Vec<(Scope, &'static str, Action, &'static [&'static str])> {
         (Scope::Library, "delete", Action::Delete, &["delete", "d"]),
         (Scope::Library, "recover", Action::Recover, &["R"]),
         (Scope::Transfer, "new_test_scene", Action::NewTestScene, &["n"]),
+        (Scope::Transfer, "pick_scene", Action::PickScene, &["s"]),
         (Scope::Transfer, "scene_step", Action::SceneStep, &["1"]),
         (Scope::Transfer, "run_transfer", Action::RunTransfer, &["enter"]),
         (Scope::Transfer, "toggle_prior", Action::TogglePrior, &["a"]),

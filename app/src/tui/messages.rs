@@ -11,6 +11,7 @@ use lfd_robot::teleop::Jog;
 use nalgebra::Isometry3;
 
 use crate::pipeline::select::Ranked;
+use crate::pipeline::transfer::TestScene;
 
 /// What the screen asks of the simulator.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,13 +29,8 @@ pub enum Request {
     Gripper(Arm),
     /// Move the arm home.
     Home(Arm),
-    /// Rebuild the world with the generated scene `rope:STEP:SEED`.
-    Scene {
-        /// Rope step.
-        step: u32,
-        /// Seed.
-        seed: u64,
-    },
+    /// Rebuild the world with this scene.
+    Scene(TestScene),
     /// Start recording a demo from the scene as it is now.
     StartRecording,
     /// Mark the start of a segment in the recording.
@@ -54,12 +50,10 @@ pub enum Request {
     Discard,
     /// Play a demo file back.
     Play(PathBuf),
-    /// Generate a test scene, select a demo and play its warped trajectory.
+    /// Lay out a test scene, select a demo and play its warped trajectory.
     Transfer {
-        /// Rope step.
-        step: u32,
-        /// Seed.
-        seed: u64,
+        /// The test scene.
+        scene: TestScene,
         /// Without the appearance prior.
         no_prior: bool,
     },
@@ -181,9 +175,9 @@ pub enum Update {
     Robot(Box<RobotState>),
     /// A new camera image.
     Camera(Arc<CameraImage>),
-    /// The world holds this generated scene (`rope:STEP:SEED`), or is being rebuilt.
+    /// The world holds this scene, or is being rebuilt with it.
     Scene {
-        /// The scene.
+        /// The scene, as [`TestScene::describe`] names it.
         origin: String,
         /// Still being built.
         building: bool,

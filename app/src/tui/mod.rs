@@ -34,6 +34,7 @@ use self::app::{App, AppEvent};
 use self::messages::{Level, Request, Update};
 use self::worker::{Setup, Worker};
 use crate::pipeline::config::TransferConfig;
+use crate::pipeline::transfer::TestScene;
 use crate::pipeline::viz::{Sink, Viz};
 
 /// Redraws per second at most.
@@ -49,8 +50,8 @@ pub struct Start {
     pub config: TransferConfig,
     /// Where the Rerun stream goes.
     pub sink: Sink,
-    /// The first scene, rope step and seed.
-    pub scene: (u32, u64),
+    /// The first scene.
+    pub scene: TestScene,
 }
 
 /// The simulator thread, running.

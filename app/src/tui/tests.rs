@@ -5,6 +5,7 @@ use std::sync::Arc;
 
 use lfd_demos::{ArmSample, Camera, Cloud, DemoInfo, Library, Pose, Scene, Source};
 use lfd_robot::pr2::{Arm, Pr2};
+use lfd_robot::scene::rope::RopeStep;
 use lfd_robot::teleop::JogFrame;
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
@@ -15,6 +16,7 @@ use super::keys::Keymap;
 use super::messages::{ArmState, CameraImage, Control, Level, PlaybackState, Recording, Request, RobotState, Update};
 use super::view::render;
 use crate::pipeline::select::Ranked;
+use crate::pipeline::transfer::TestScene;
 
 fn pr2() -> Pr2 {
     Pr2::builtin().unwrap()
@@ -59,7 +61,7 @@ fn image() -> Arc<CameraImage> {
 
 /// An app on a fresh library, its simulator up with the scene rope:1:3.
 fn app(library: &Library) -> App {
-    let mut app = App::new(library.clone(), Keymap::default(), (1, 3));
+    let mut app = App::new(library.clone(), Keymap::default(), (RopeStep::NoCrossing, 3));
     for update in [
         Update::Scene { origin: "rope:1:3".into(), building: false },
         Update::Robot(Box::new(robot())),
@@ -259,7 +261,8 @@ fn transfer_screen_runs_and_shows_ranking_and_outcome() {
     assert_eq!(app.screen, Screen::Transfer);
     press(&mut app, KeyCode::Char('1'));
     press(&mut app, KeyCode::Char('a'));
-    assert_eq!(press(&mut app, KeyCode::Enter), vec![Request::Transfer { step: 2, seed: 3, no_prior: true }]);
+    let scene = TestScene::Generate { step: RopeStep::Loop, seed: 3 };
+    assert_eq!(press(&mut app, KeyCode::Enter), vec![Request::Transfer { scene, no_prior: true }]);
     assert!(app.transfer.running);
     assert!(press(&mut app, KeyCode::Enter).is_empty(), "one transfer at a time");
     let ranked = |id: &str, score: f64| Ranked {
@@ -283,6 +286,37 @@ fn transfer_screen_runs_and_shows_ranking_and_outcome() {
     }
     assert!(!app.transfer.running);
     insta::assert_snapshot!("transfer", draw(&app, 80, 24));
+}
+
+#[test]
+fn a_test_scene_is_picked_by_name_and_a_bad_one_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut app = app(&Library::new(dir.path()));
+    press(&mut app, KeyCode::BackTab);
+    press(&mut app, KeyCode::Char('s'));
+    assert_eq!(app.modal, Some(Modal::Scene("rope:1:3".into())));
+    for _ in 0..8 {
+        press(&mut app, KeyCode::Backspace);
+    }
+    typed(&mut app, "rope:3:42");
+    insta::assert_snapshot!("pick_scene", draw(&app, 80, 24));
+    let picked = TestScene::Generate { step: RopeStep::ReadyToPull, seed: 42 };
+    assert_eq!(press(&mut app, KeyCode::Enter), vec![Request::Scene(picked.clone())]);
+    assert_eq!((app.modal.clone(), app.transfer.scene.clone()), (None, picked.clone()));
+    // A name that is neither a scene nor a directory changes nothing and says why.
+    press(&mut app, KeyCode::Char('s'));
+    typed(&mut app, "x");
+    assert!(press(&mut app, KeyCode::Enter).is_empty());
+    assert_eq!(app.transfer.scene, picked);
+    assert!(app.log.back().is_some_and(|(l, t)| *l == Level::Error && t.contains("test scene `rope:3:42x`")));
+    // A directory that is not a stored scene is refused too.
+    press(&mut app, KeyCode::Char('s'));
+    for _ in 0..9 {
+        press(&mut app, KeyCode::Backspace);
+    }
+    typed(&mut app, dir.path().to_str().unwrap());
+    assert!(press(&mut app, KeyCode::Enter).is_empty());
+    assert!(app.log.back().is_some_and(|(l, t)| *l == Level::Error && t.contains(dir.path().to_str().unwrap())));
 }
 
 #[test]

@@ -255,9 +255,8 @@ fn render_transfer(app: &App, frame: &mut Frame, area: Rect) {
     let t = &app.transfer;
     let mut lines = vec![
         Line::from(format!(
-            "scene rope:{}:{} | prior {}{}",
-            t.step,
-            t.seed,
+            "scene {} | prior {}{}",
+            t.scene.describe(),
             if t.no_prior { "off" } else { "on" },
             if t.running { " | running" } else { "" }
         )),
@@ -358,8 +357,9 @@ fn render_help(app: &App, frame: &mut Frame, area: Rect) {
         ],
         Screen::Transfer => vec![
             format!(
-                "{} new scene  {} step  {} prior  {} run transfer  {tail}",
+                "{} new scene  {} pick  {} step  {} prior  {} run transfer  {tail}",
                 k(Scope::Transfer, Action::NewTestScene),
+                k(Scope::Transfer, Action::PickScene),
                 k(Scope::Transfer, Action::SceneStep),
                 k(Scope::Transfer, Action::TogglePrior),
                 k(Scope::Transfer, Action::RunTransfer)
@@ -405,6 +405,15 @@ fn render_modal(modal: &Modal, frame: &mut Frame, body: Rect) {
         Modal::Discard => (" discard ", vec![Line::from("Discard the stopped recording? y yes, n no")]),
         Modal::Delete(id) => (" delete ", vec![Line::from(format!("Move {id} to the trash? y yes, n no"))]),
         Modal::Quit => (" quit ", vec![Line::from("Unsaved recording. Quit and discard it? y yes, n no")]),
+        Modal::Scene(text) => (
+            " pick a test scene ",
+            vec![
+                Line::from(Span::styled(format!("scene: {text}_"), Style::new().add_modifier(Modifier::BOLD))),
+                Line::from(""),
+                Line::from("rope:STEP:SEED, or a directory from `lfd scene generate`"),
+                Line::from("enter picks | esc cancels"),
+            ],
+        ),
     };
     let width = body.width.min(64);
     let height = (lines.len() as u16 + 2).min(body.height);

@@ -65,7 +65,7 @@ pub struct Setup {
     /// The Rerun stream.
     pub viz: Viz,
     /// The scene to start with.
-    pub scene: (u32, u64),
+    pub scene: TestScene,
 }
 
 struct Goal {
@@ -105,7 +105,7 @@ pub struct Worker<S: Simulator> {
     setup: Setup,
     table: Table,
     updates: Sender<Update>,
-    scene: (u32, u64),
+    scene: TestScene,
     goal: Option<Goal>,
     rec: Rec,
     playback: Option<Playback>,
@@ -118,7 +118,7 @@ impl<S: Simulator> Worker<S> {
     /// The thread's state over `sim`; nothing runs yet.
     pub fn new(sim: S, setup: Setup, updates: Sender<Update>) -> Self {
         let world = setup.viz.world();
-        let scene = setup.scene;
+        let scene = setup.scene.clone();
         Self {
             sim,
             setup,
@@ -137,8 +137,7 @@ impl<S: Simulator> Worker<S> {
     /// Builds the first scene, then serves requests and ticks the world until
     /// [`Request::Quit`] or until the screen hangs up.
     pub fn run(mut self, requests: &Receiver<Request>) {
-        let (step, seed) = self.scene;
-        let built = self.rebuild_scene(step, seed);
+        let built = self.show(&self.scene.clone());
         self.report(built);
         let tick = Duration::from_secs_f64(1.0 / TICK_HZ);
         let mut last = Instant::now();
@@ -189,10 +188,10 @@ impl<S: Simulator> Worker<S> {
                 self.goal = Some(Goal { arm, joints, pose: None, jog: None, started: None, since: Instant::now() });
                 Ok(())
             }
-            Request::Scene { step, seed } => {
+            Request::Scene(scene) => {
                 self.no_recording("build a new scene")?;
                 self.stop_playback();
-                self.rebuild_scene(step, seed)
+                self.show(&scene)
             }
             Request::StartRecording => self.start_recording(),
             Request::Mark => self.mark(),
@@ -200,8 +199,8 @@ impl<S: Simulator> Worker<S> {
             Request::Save { task, step, notes } => self.save(&task, &step, &notes),
             Request::Discard => self.discard(),
             Request::Play(path) => self.play(&path),
-            Request::Transfer { step, seed, no_prior } => {
-                let started = self.transfer(step, seed, no_prior);
+            Request::Transfer { scene, no_prior } => {
+                let started = self.transfer(&scene, no_prior);
                 if let Err(e) = &started {
                     self.send(Update::TransferOutcome(format!("{e:#}"), false));
                 }
@@ -228,13 +227,13 @@ impl<S: Simulator> Worker<S> {
         }
     }
 
-    fn rebuild_scene(&mut self, step: u32, seed: u64) -> Result<()> {
-        let origin = format!("rope:{step}:{seed}");
+    /// Rebuilds the world with `scene`.
+    fn show(&mut self, scene: &TestScene) -> Result<()> {
+        let origin = scene.describe();
         self.send(Update::Scene { origin: origin.clone(), building: true });
         self.goal = None;
-        lay_out(&mut self.sim, &TestScene::Generate { step: RopeStep::from_number(step)?, seed })
-            .with_context(|| format!("building the scene {origin}"))?;
-        self.scene = (step, seed);
+        lay_out(&mut self.sim, scene).with_context(|| format!("building the scene {origin}"))?;
+        self.scene = scene.clone();
         self.next_world_secs = self.sim.time_secs();
         self.send(Update::Scene { origin, building: false });
         self.publish()?;
@@ -287,7 +286,6 @@ impl<S: Simulator> Worker<S> {
         let frame = self.sim.capture()?;
         let labelled = label_frame(&frame, &self.table, &self.setup.model)?;
         let created_unix_ns = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
-        let (step, seed) = self.scene;
         let base = format!("teleop-{}", utc(created_unix_ns).replace([' ', ':'], "-"));
         let scene = demo_scene(&frame, &labelled);
         let mut attempt = 0;
@@ -296,11 +294,11 @@ impl<S: Simulator> Worker<S> {
             let info = DemoInfo {
                 id,
                 task: ROPE_TASK.into(),
-                step: step.to_string(),
+                step: self.scene.step().number().to_string(),
                 created_unix_ns,
                 source: Source::Teleop,
                 notes: String::new(),
-                origin: Some(format!("rope:{step}:{seed}")),
+                origin: self.scene.name(),
             };
             match self.setup.library.record(info, scene.clone(), &arm_specs(self.sim.pr2())) {
                 Err(DemoError::Exists { .. }) if attempt < 99 => attempt += 1,
@@ -412,8 +410,8 @@ impl<S: Simulator> Worker<S> {
                 None
             }
         };
-        if let Some(TestScene::Generate { step, seed }) = &origin {
-            self.rebuild_scene(step.number(), *seed)?;
+        if let Some(scene) = &origin {
+            self.show(scene)?;
         }
         let start = demo
             .arms
@@ -434,13 +432,12 @@ impl<S: Simulator> Worker<S> {
         })
     }
 
-    fn transfer(&mut self, step: u32, seed: u64, no_prior: bool) -> Result<()> {
+    fn transfer(&mut self, scene: &TestScene, no_prior: bool) -> Result<()> {
         self.no_recording("run a transfer")?;
         self.stop_playback();
-        let rope_step = RopeStep::from_number(step)?;
-        self.send(Update::TransferProgress(format!("building and labelling the test scene rope:{step}:{seed}")));
-        self.rebuild_scene(step, seed)?;
-        let seen = see(&mut self.sim, rope_step, &self.setup.model)?;
+        self.send(Update::TransferProgress(format!("building and labelling the test scene {}", scene.describe())));
+        self.show(scene)?;
+        let seen = see(&mut self.sim, scene.step(), &self.setup.model)?;
         self.setup.viz.scene(&seen.labelled);
         let updates = self.updates.clone();
         let chosen = choose(&self.sim, &seen, &self.setup.library, &self.setup.config, no_prior, &mut |m| {
@@ -462,11 +459,11 @@ impl<S: Simulator> Worker<S> {
             player: Player::new(&self.sim, trajectories.clone(), settle_secs)?,
             trajectories,
             settle_secs,
-            origin: Some(TestScene::Generate { step: rope_step, seed }),
+            origin: Some(scene.clone()),
             start,
             paused: false,
             speed: 1.0,
-            judge: Some(rope_step),
+            judge: Some(scene.step()),
         })
     }
 
@@ -540,12 +537,12 @@ impl<S: Simulator> Worker<S> {
     /// they began.
     fn rewind(&mut self) -> Result<()> {
         let Some(mut playback) = self.playback.take() else { return Ok(()) };
-        let Some(TestScene::Generate { step, seed }) = &playback.origin else {
+        let Some(scene) = playback.origin.clone() else {
             let title = playback.title.clone();
             self.playback = Some(playback);
             bail!("cannot seek back in {title}: its scene cannot be rebuilt (no origin)");
         };
-        self.rebuild_scene(step.number(), *seed)?;
+        self.show(&scene)?;
         playback.player = Player::new(&self.sim, playback.trajectories.clone(), playback.settle_secs)?;
         self.start_playback(playback)
     }

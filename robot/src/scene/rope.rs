@@ -30,6 +30,12 @@ impl RopeStep {
     /// The three steps in order.
     pub const ALL: [RopeStep; 3] = [RopeStep::NoCrossing, RopeStep::Loop, RopeStep::ReadyToPull];
 
+    /// The following step, the last followed by the first (for cycling through them).
+    #[must_use]
+    pub fn next(self) -> Self {
+        Self::ALL[(self as usize + 1) % Self::ALL.len()]
+    }
+
     /// The step's number, 1 to 3.
     #[must_use]
     pub fn number(self) -> u32 {
