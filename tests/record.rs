@@ -1,7 +1,8 @@
 //! The terminal recorder end to end: the real binary in a real terminal (tmux), driven by
 //! keys. A demo is recorded, saved, found in the library screen and played back; a
 //! recorder killed mid-recording leaves a demo that recovery restores; SIGTERM ends it
-//! cleanly.
+//! cleanly. The transfer screen ranks the library, plays the transfer and judges it,
+//! and the screen follows the terminal's size.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -262,6 +263,15 @@ fn the_transfer_screen_ranks_the_library_plays_the_transfer_and_judges_it() {
     let rrd = dir.path().join("record.rrd");
     let tmux = Tmux::start(dir.path(), &library, "rope:1:5", &format!("--save {}", rrd.display()));
     tmux.wait_for("rope:1:5 |", START);
+    // The screen follows the terminal's size: too small, it says so; larger, it fills it.
+    tmux.run(&["resize-window", "-t", "lfd", "-x", "60", "-y", "20"]);
+    tmux.wait_for("The terminal is 60x20: lfd record needs at least 80x24.", Duration::from_secs(10));
+    tmux.run(&["resize-window", "-t", "lfd", "-x", "120", "-y", "40"]);
+    let large = tmux.wait_for("rope:1:5 |", Duration::from_secs(10));
+    let header = large.lines().next().unwrap_or_default();
+    assert!(header.trim_end().chars().count() > 100, "the header spans 120 columns: {header:?}");
+    assert!(large.lines().count() >= 39, "the screen fills 40 lines:\n{large}");
+    tmux.run(&["resize-window", "-t", "lfd", "-x", "80", "-y", "24"]);
     // A stored scene is picked by its directory, a generated one by its name.
     let stored = dir.path().join("stored");
     let o =
@@ -278,6 +288,8 @@ fn the_transfer_screen_ranks_the_library_plays_the_transfer_and_judges_it() {
     tmux.keys(&["Enter"]);
     tmux.wait_for("scene rope:1:5 |", Duration::from_secs(30));
     tmux.keys(&["Enter"]);
+    // Two demos, no more than the exact fits' five: both are registered exactly.
+    tmux.wait_for("exact 2/2", Duration::from_mins(1));
     tmux.wait_for("ranked 2 demos", Duration::from_mins(1));
     tmux.wait_for("playing transfer of rope-step1-", Duration::from_secs(30));
     // The transfer plays with the playback's keys: paused, it stays where it is.

@@ -44,5 +44,5 @@ pub use prior::{ClassProbabilities, Similarity};
 pub use rpm::{Cloud, Registration, RpmParams, register};
 pub mod rank;
 pub mod synthetic;
-pub use rank::{Candidate, RankEntry, RankParams, Ranking, rank, rank_clouds};
+pub use rank::{Candidate, RankEntry, RankParams, Ranking, exact_count, rank, rank_clouds, rank_clouds_observed};
 pub mod warp;

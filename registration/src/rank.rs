@@ -129,6 +129,7 @@ pub fn rank(target: &Candidate, sources: &[Candidate], params: &RankParams) -> R
         |i| &sources[i].cloud,
         |i| register_screening(&sources[i].cloud, &sources[i].screening, &target.cloud, &target.screening, &screening),
         params,
+        &|_| {},
     )
 }
 
@@ -139,6 +140,21 @@ pub fn rank(target: &Candidate, sources: &[Candidate], params: &RankParams) -> R
 /// # Errors
 /// As [`rank`].
 pub fn rank_clouds(target: &Candidate, sources: &[Cloud], params: &RankParams) -> Result<Ranking, RegistrationError> {
+    rank_clouds_observed(target, sources, params, &|_| {})
+}
+
+/// [`rank_clouds`] that tells `observe` of every fit as it ends: each source's screening
+/// entry, then the exact entries of the best `top_k`, in the order they finish (from
+/// several threads at once).
+///
+/// # Errors
+/// As [`rank`].
+pub fn rank_clouds_observed(
+    target: &Candidate,
+    sources: &[Cloud],
+    params: &RankParams,
+    observe: &(dyn Fn(&RankEntry) + Sync),
+) -> Result<Ranking, RegistrationError> {
     let screening = params.screening();
     let bends = screening.bends();
     rank_with(
@@ -150,17 +166,26 @@ pub fn rank_clouds(target: &Candidate, sources: &[Cloud], params: &RankParams) -
             register_screening(&sources[i], &levels, &target.cloud, &target.screening, &screening)
         },
         params,
+        observe,
     )
 }
 
+/// How many sources a ranking of `n` registers exactly: all of them when there are
+/// no more than `top_k` (screening is skipped then), else the best `top_k` (at least one).
+#[must_use]
+pub fn exact_count(n: usize, params: &RankParams) -> usize {
+    if params.top_k >= n { n } else { params.top_k.max(1) }
+}
+
 /// The two passes of a ranking over `n` sources: `screen(i)` scores source `i`, and the
-/// best `top_k` of `cloud(i)` are registered exactly.
+/// best `top_k` of `cloud(i)` are registered exactly; `observe` hears of each entry.
 fn rank_with<'a>(
     target: &Candidate,
     n: usize,
     cloud: impl Fn(usize) -> &'a Cloud + Sync,
     screen: impl Fn(usize) -> Result<RegistrationCosts, RegistrationError> + Sync,
     params: &RankParams,
+    observe: &(dyn Fn(&RankEntry) + Sync),
 ) -> Result<Ranking, RegistrationError> {
     if n == 0 {
         return Err(RegistrationError::TooFewPoints { what: "source list", got: 0, needed: 1 });
@@ -169,21 +194,28 @@ fn rank_with<'a>(
         |index: usize| move |e: RegistrationError| RegistrationError::InSource { index, error: Box::new(e) };
     // Screen every source unless every one is registered exactly anyway.
     let mut order: Vec<RankEntry> = Vec::new();
-    let candidates: Vec<usize> = if params.top_k >= n {
+    let weight = params.exact.appearance_weight;
+    let candidates: Vec<usize> = if exact_count(n, params) == n {
         (0..n).collect()
     } else {
         order = (0..n)
             .into_par_iter()
-            .map(|i| Ok(RankEntry::new(i, &screen(i).map_err(in_source(i))?, params.exact.appearance_weight, false)))
+            .map(|i| {
+                let entry = RankEntry::new(i, &screen(i).map_err(in_source(i))?, weight, false);
+                observe(&entry);
+                Ok(entry)
+            })
             .collect::<Result<Vec<_>, RegistrationError>>()?;
         order.sort_by(|a, b| a.cost.total_cmp(&b.cost));
-        order.drain(..params.top_k.max(1)).map(|e| e.source).collect()
+        order.drain(..exact_count(n, params)).map(|e| e.source).collect()
     };
     let mut exact = candidates
         .par_iter()
         .map(|&i| {
             let reg = register(cloud(i), &target.cloud, &params.exact).map_err(in_source(i))?;
-            Ok((RankEntry::new(i, &reg.costs(), params.exact.appearance_weight, true), reg))
+            let entry = RankEntry::new(i, &reg.costs(), weight, true);
+            observe(&entry);
+            Ok((entry, reg))
         })
         .collect::<Result<Vec<_>, RegistrationError>>()?;
     exact.sort_by(|a, b| a.0.cost.total_cmp(&b.0.cost));

@@ -2,7 +2,11 @@
 //! picks the winner that exact registration of every source picks.
 
 use lfd_registration::synthetic::{SmoothWarp, rope, rope_pair};
-use lfd_registration::{Candidate, Cloud, RankParams, RegistrationError, rank, rank_clouds};
+use std::sync::Mutex;
+
+use lfd_registration::{
+    Candidate, Cloud, RankEntry, RankParams, RegistrationError, exact_count, rank, rank_clouds, rank_clouds_observed,
+};
 use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -89,4 +93,25 @@ fn ranking_orders_by_cost_and_reports_bad_sources() {
     let clouds: Vec<Cloud> = sources.iter().map(|c| c.cloud().clone()).collect();
     let once = rank_clouds(&target, &clouds, &params).expect("rank_clouds");
     assert_eq!(once.entries, ranking.entries);
+
+    // Observed, every source is heard of once screened and the winners once more, exact,
+    // with the costs the ranking reports.
+    let heard = Mutex::new(Vec::<RankEntry>::new());
+    let observed = rank_clouds_observed(&target, &clouds, &params, &|e| heard.lock().expect("lock").push(e.clone()))
+        .expect("rank_clouds_observed");
+    assert_eq!(observed.entries, ranking.entries);
+    let heard = heard.into_inner().expect("lock");
+    assert_eq!(heard.len(), clouds.len() + exact_count(clouds.len(), &params));
+    let mut screened: Vec<usize> = heard.iter().filter(|e| !e.exact).map(|e| e.source).collect();
+    screened.sort_unstable();
+    assert_eq!(screened, (0..clouds.len()).collect::<Vec<_>>());
+    assert!(heard[..clouds.len()].iter().all(|e| !e.exact), "screening is heard of before the exact fits");
+    let exact_of = |entries: &[RankEntry]| {
+        let mut exact: Vec<RankEntry> = entries.iter().filter(|e| e.exact).cloned().collect();
+        exact.sort_by_key(|e| e.source);
+        exact
+    };
+    assert_eq!(exact_of(&heard), exact_of(&ranking.entries));
+    assert_eq!(exact_of(&heard).len(), exact_count(clouds.len(), &params));
+    assert_eq!(exact_count(3, &params), 3, "no more sources than top_k: all exact");
 }

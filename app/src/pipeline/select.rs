@@ -6,7 +6,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use lfd_demos::{Demo, Library, read_demo};
-use lfd_registration::{Candidate, ClassProbabilities, Cloud, Registration, RpmParams, rank_clouds, register};
+use lfd_registration::{
+    Candidate, ClassProbabilities, Cloud, RankEntry, Registration, RpmParams, exact_count, rank_clouds_observed,
+    register,
+};
 use rayon::prelude::*;
 
 use super::config::TransferConfig;
@@ -27,6 +30,23 @@ pub struct Ranked {
     pub appearance: Option<f64>,
     /// Whether the costs are from the exact registration (else from screening).
     pub exact: bool,
+}
+
+/// What selection reports as it goes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Progress {
+    /// A stage of the transfer begins or ends.
+    Stage(String),
+    /// Ranking begins: every one of `demos` is screened (unless no more than `exact`),
+    /// then the best `exact` are registered exactly.
+    Ranking {
+        /// Candidate demos.
+        demos: usize,
+        /// How many are registered exactly.
+        exact: usize,
+    },
+    /// One demo's fit ended, screening or exact.
+    Scored(Ranked),
 }
 
 /// The outcome of selection.
@@ -123,6 +143,8 @@ pub fn scene_cloud(scene: &Labelled) -> Result<Cloud> {
 }
 
 /// Ranks `demos` for the test `scene`; `no_prior` registers and scores without labels.
+/// `progress` hears when ranking begins and of each fit as it ends (from several
+/// threads).
 ///
 /// # Errors
 /// A demo whose labels do not fit the scene's classes, or a registration error.
@@ -131,6 +153,7 @@ pub fn select(
     demos: Vec<CandidateDemo>,
     config: &TransferConfig,
     no_prior: bool,
+    progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<Selection> {
     let params = config.rank_params(no_prior)?;
     for c in &demos {
@@ -148,24 +171,23 @@ pub fn select(
     }
     let clouds = demos.iter().map(|c| demo_cloud(&c.demo, &c.path)).collect::<Result<Vec<_>>>()?;
     let target = Candidate::new(scene_cloud(scene)?, &params)?;
-    let ranking = rank_clouds(&target, &clouds, &params).context("ranking the demos")?;
     let weights = &config.selection;
-    let ranked = ranking
-        .entries
-        .iter()
-        .map(|e| {
-            let bending = e.bending_forward + e.bending_backward.unwrap_or(0.0);
-            let appearance = if no_prior { None } else { e.appearance };
-            Ranked {
-                id: demos[e.source].demo.info.id.clone(),
-                step: demos[e.source].demo.info.step.clone(),
-                score: weights.bending_weight * bending + weights.appearance_weight * appearance.unwrap_or(0.0),
-                bending,
-                appearance,
-                exact: e.exact,
-            }
-        })
-        .collect();
+    let ranked = |e: &RankEntry| {
+        let bending = e.bending_forward + e.bending_backward.unwrap_or(0.0);
+        let appearance = if no_prior { None } else { e.appearance };
+        Ranked {
+            id: demos[e.source].demo.info.id.clone(),
+            step: demos[e.source].demo.info.step.clone(),
+            score: weights.bending_weight * bending + weights.appearance_weight * appearance.unwrap_or(0.0),
+            bending,
+            appearance,
+            exact: e.exact,
+        }
+    };
+    progress(Progress::Ranking { demos: clouds.len(), exact: exact_count(clouds.len(), &params) });
+    let ranking = rank_clouds_observed(&target, &clouds, &params, &|e| progress(Progress::Scored(ranked(e))))
+        .context("ranking the demos")?;
+    let ranked = ranking.entries.iter().map(ranked).collect();
     let order: Vec<usize> = ranking.entries.iter().map(|e| e.source).collect();
     let mut demos: Vec<Option<Demo>> = demos.into_iter().map(|c| Some(c.demo)).collect();
     let mut clouds: Vec<Option<Cloud>> = clouds.into_iter().map(Some).collect();

@@ -21,7 +21,7 @@ use super::config::TransferConfig;
 use super::execute::{Plan, plan};
 use super::observe::Observed;
 use super::perceive::{Labelled, label_frame};
-use super::select::{Ranked, Selection, candidates, select};
+use super::select::{Progress, Ranked, Selection, candidates, select};
 use super::synthesize::{ROPE_TASK, SETTLE_SECS};
 use super::viz::{Viz, WORLD_HZ};
 
@@ -196,7 +196,7 @@ pub fn see(sim: &mut impl Simulator, step: RopeStep, model: &PatchNet) -> Result
 
 /// Reads the step's demos from `library`, ranks them for the scene and plans the
 /// best-ranked one the robot can follow (trying up to `execution.candidates`).
-/// `progress` hears of each stage.
+/// `progress` hears of each stage and of each demo's fit as it ends.
 ///
 /// # Errors
 /// No candidate demos, demos of another task, no candidate the robot can follow, and
@@ -207,17 +207,17 @@ pub fn choose(
     library: &Library,
     config: &TransferConfig,
     no_prior: bool,
-    progress: &mut dyn FnMut(String),
+    progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<Chosen> {
     let selecting = Instant::now();
     let demos = candidates(library, ROPE_TASK, Some(&seen.step.number().to_string()))?;
-    progress(format!("registering {} demos of step {}", demos.len(), seen.step.number()));
-    let selection = select(&seen.labelled, demos, config, no_prior)?;
+    progress(Progress::Stage(format!("registering {} demos of step {}", demos.len(), seen.step.number())));
+    let selection = select(&seen.labelled, demos, config, no_prior, progress)?;
     let selection_seconds = selecting.elapsed().as_secs_f64();
-    progress(format!("ranked {} demos in {selection_seconds:.2} s", selection.ranking.len()));
+    progress(Progress::Stage(format!("ranked {} demos in {selection_seconds:.2} s", selection.ranking.len())));
     let mut refused = Vec::new();
     for (rank, demo) in selection.demos.iter().enumerate().take(config.execution.candidates) {
-        progress(format!("planning demo `{}`", demo.info.id));
+        progress(Progress::Stage(format!("planning demo `{}`", demo.info.id)));
         let registration = selection.registration(rank)?;
         match plan(sim, demo, &registration.forward, Table::default().top_z_m, &config.execution) {
             Ok(planned) => {
@@ -246,7 +246,7 @@ pub fn transfer(
     let start = Instant::now();
     let seen = prepare(sim, scene, model)?;
     viz.scene(&seen.labelled);
-    let chosen = choose(sim, &seen, library, config, no_prior, &mut |_| {})?;
+    let chosen = choose(sim, &seen, library, config, no_prior, &|_| {})?;
     viz.ranking(&chosen.selection.ranking);
     viz.demo_cloud(chosen.demo(), &chosen.registration.forward);
     viz.trajectories(&chosen.planned);

@@ -15,7 +15,7 @@ use ratatui::crossterm::event::{KeyCode, KeyEvent};
 
 use super::keys::{Action, JogAxis, Keymap, Scope};
 use super::messages::{CameraImage, Control, Level, PlaybackState, Recording, Request, RobotState, Update};
-use crate::pipeline::select::Ranked;
+use crate::pipeline::select::{Progress, Ranked};
 use crate::pipeline::transfer::{TestScene, test_scene};
 
 /// Jog step sizes: translation (metres) and rotation (degrees), smallest first.
@@ -94,7 +94,10 @@ pub struct TransferView {
     pub no_prior: bool,
     /// Stages so far.
     pub progress: Vec<String>,
-    /// The ranking, best first.
+    /// The ranking's fits so far, once it has begun.
+    pub scoring: Option<Scoring>,
+    /// The ranking, best first: while it fills in, the exact fits first and then the
+    /// screening estimates, each by score.
     pub ranking: Vec<Ranked>,
     /// The demo chosen.
     pub chosen: Option<String>,
@@ -102,6 +105,50 @@ pub struct TransferView {
     pub outcome: Option<(String, bool)>,
     /// A transfer is under way.
     pub running: bool,
+}
+
+impl TransferView {
+    fn heard(&mut self, progress: Progress) {
+        match progress {
+            Progress::Stage(text) => self.progress.push(text),
+            Progress::Ranking { demos, exact } => {
+                let screen = if exact < demos { demos } else { 0 };
+                self.scoring = Some(Scoring { screen, exact, screened: 0, registered: 0 });
+                self.ranking.clear();
+            }
+            Progress::Scored(ranked) => {
+                if let Some(s) = &mut self.scoring {
+                    if ranked.exact { s.registered += 1 } else { s.screened += 1 }
+                }
+                if ranked.exact {
+                    self.ranking.retain(|r| r.id != ranked.id);
+                }
+                let at = self.ranking.partition_point(|r| (!r.exact, r.score) <= (!ranked.exact, ranked.score));
+                self.ranking.insert(at, ranked);
+            }
+        }
+    }
+}
+
+/// How far the ranking has come.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Scoring {
+    /// Demos to screen (none when every one is registered exactly).
+    pub screen: usize,
+    /// Demos to register exactly.
+    pub exact: usize,
+    /// Screening fits done.
+    pub screened: usize,
+    /// Exact fits done.
+    pub registered: usize,
+}
+
+impl Scoring {
+    /// The fits done, of all the ranking makes.
+    #[must_use]
+    pub fn done(&self) -> (usize, usize) {
+        (self.screened + self.registered, self.screen + self.exact)
+    }
 }
 
 /// The recorder's state.
@@ -188,6 +235,7 @@ impl App {
                 scene: TestScene::Generate { step: scene.0, seed: scene.1 },
                 no_prior: false,
                 progress: Vec::new(),
+                scoring: None,
                 ranking: Vec::new(),
                 chosen: None,
                 outcome: None,
@@ -262,7 +310,7 @@ impl App {
             Update::Recording(state) => self.recording = state,
             Update::Saved(_) => self.refresh_library(),
             Update::Playback(state) => self.playback = state,
-            Update::TransferProgress(text) => self.transfer.progress.push(text),
+            Update::TransferProgress(progress) => self.transfer.heard(progress),
             Update::Ranking(ranking, chosen) => {
                 self.transfer.ranking = ranking;
                 self.transfer.chosen = Some(chosen);
@@ -442,7 +490,8 @@ impl App {
                     return Vec::new();
                 }
                 let t = &mut self.transfer;
-                (t.progress, t.ranking, t.chosen, t.outcome, t.running) = (Vec::new(), Vec::new(), None, None, true);
+                (t.progress, t.scoring, t.ranking) = (Vec::new(), None, Vec::new());
+                (t.chosen, t.outcome, t.running) = (None, None, true);
                 return one(Request::Transfer { scene: t.scene.clone(), no_prior: t.no_prior });
             }
             Action::TogglePrior => self.transfer.no_prior = !self.transfer.no_prior,

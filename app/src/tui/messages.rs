@@ -10,7 +10,7 @@ use lfd_robot::sim::Held;
 use lfd_robot::teleop::Jog;
 use nalgebra::Isometry3;
 
-use crate::pipeline::select::Ranked;
+use crate::pipeline::select::{Progress, Ranked};
 use crate::pipeline::transfer::TestScene;
 
 /// What the screen asks of the simulator.
@@ -188,8 +188,8 @@ pub enum Update {
     Saved(PathBuf),
     /// The playback's state; `None` when none runs.
     Playback(Option<PlaybackState>),
-    /// A stage of the transfer.
-    TransferProgress(String),
+    /// A stage of the transfer, or a fit of the ranking.
+    TransferProgress(Progress),
     /// The demos ranked for the test scene, and the one chosen.
     Ranking(Vec<Ranked>, String),
     /// The transfer has ended: its outcome (or why it failed or was stopped), and whether

@@ -15,7 +15,7 @@ use super::app::{App, AppEvent, Modal, Screen};
 use super::keys::Keymap;
 use super::messages::{ArmState, CameraImage, Control, Level, PlaybackState, Recording, Request, RobotState, Update};
 use super::view::render;
-use crate::pipeline::select::Ranked;
+use crate::pipeline::select::{Progress, Ranked};
 use crate::pipeline::transfer::TestScene;
 
 fn pr2() -> Pr2 {
@@ -273,9 +273,32 @@ fn transfer_screen_runs_and_shows_ranking_and_outcome() {
         appearance: Some(score * 0.2),
         exact: true,
     };
+    let screened = |id: &str, score: f64| Ranked { exact: false, ..ranked(id, score) };
+    // The ranking fills in as the fits end: screening estimates of all four, then the
+    // exact fits of the best two, which go first and replace their estimates.
+    for p in [
+        Progress::Stage("registering 4 demos of step 2".into()),
+        Progress::Ranking { demos: 4, exact: 2 },
+        Progress::Scored(screened("rope-step2-seed9", 0.30)),
+        Progress::Scored(screened("rope-step2-seed7", 0.10)),
+        Progress::Scored(screened("rope-step2-seed4", 0.90)),
+    ] {
+        app.update(AppEvent::Sim(Update::TransferProgress(p)));
+    }
+    let ids = |app: &App| app.transfer.ranking.iter().map(|r| r.id.clone()).collect::<Vec<_>>();
+    assert_eq!(ids(&app), ["rope-step2-seed7", "rope-step2-seed9", "rope-step2-seed4"]);
+    insta::assert_snapshot!("transfer_ranking", draw(&app, 80, 24));
+    for p in [
+        Progress::Scored(screened("rope-step2-seed5", 0.50)),
+        Progress::Scored(ranked("rope-step2-seed9", 0.31)),
+        Progress::Scored(ranked("rope-step2-seed7", 0.12)),
+    ] {
+        app.update(AppEvent::Sim(Update::TransferProgress(p)));
+    }
+    assert_eq!(ids(&app), ["rope-step2-seed7", "rope-step2-seed9", "rope-step2-seed5", "rope-step2-seed4"]);
+    assert_eq!(app.transfer.scoring.map(|s| s.done()), Some((6, 6)));
     for update in [
-        Update::TransferProgress("registering 3 demos of step 2".into()),
-        Update::TransferProgress("ranked 3 demos in 0.04 s".into()),
+        Update::TransferProgress(Progress::Stage("ranked 4 demos in 0.04 s".into())),
         Update::Ranking(
             vec![ranked("rope-step2-seed7", 0.12), ranked("rope-step2-seed9", 0.31)],
             "rope-step2-seed7".into(),

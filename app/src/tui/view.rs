@@ -11,7 +11,7 @@ use ratatui::style::{Color, Modifier, Style};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Borders, Clear, Gauge, Paragraph, Row, Table, Wrap};
 
-use super::app::{App, FORM_FIELDS, Modal, STEPS, Screen};
+use super::app::{App, FORM_FIELDS, Modal, STEPS, Scoring, Screen};
 use super::image::CameraView;
 use super::keys::{Action, Scope};
 use super::messages::{Level, PlaybackState, Recording, holding};
@@ -263,6 +263,9 @@ fn render_transfer(app: &App, frame: &mut Frame, area: Rect) {
         Line::from(""),
     ];
     lines.extend(t.progress.iter().rev().take(3).rev().map(|p| Line::from(format!("- {p}"))));
+    if let Some(scoring) = &t.scoring {
+        lines.push(Line::from(scoring_bar(scoring, usize::from(right.width.saturating_sub(2)))));
+    }
     if !t.ranking.is_empty() {
         lines.push(Line::from(Span::styled(
             "   demo                  score  appear.",
@@ -271,10 +274,19 @@ fn render_transfer(app: &App, frame: &mut Frame, area: Rect) {
         for (k, r) in t.ranking.iter().take(6).enumerate() {
             let chosen = t.chosen.as_deref() == Some(r.id.as_str());
             let appearance = r.appearance.map_or_else(|| "     -".into(), |a| format!("{a:6.3}"));
-            let text =
-                format!("{}{:>2} {:<20} {:6.3} {appearance}", if chosen { ">" } else { " " }, k + 1, r.id, r.score);
+            let estimate = if r.exact { ' ' } else { '~' };
+            let text = format!(
+                "{}{:>2} {:<20} {:6.3}{estimate}{appearance}",
+                if chosen { ">" } else { " " },
+                k + 1,
+                r.id,
+                r.score
+            );
             let style = if chosen { Style::new().add_modifier(Modifier::BOLD) } else { Style::new() };
             lines.push(Line::from(Span::styled(text, style)));
+        }
+        if t.ranking.iter().any(|r| !r.exact) {
+            lines.push(Line::from(Span::styled("   ~ screening estimate", Style::new().fg(Color::DarkGray))));
         }
     }
     if let Some((text, success)) = &t.outcome {
@@ -285,6 +297,16 @@ fn render_transfer(app: &App, frame: &mut Frame, area: Rect) {
         Paragraph::new(lines).wrap(Wrap { trim: false }).block(Block::bordered().title(" transfer ")),
         right,
     );
+}
+
+/// `ranking [#####.....] screen 25/40 exact 2/5` in `width` columns.
+fn scoring_bar(s: &Scoring, width: usize) -> String {
+    let (done, of) = s.done();
+    let screened = if s.screen > 0 { format!("screen {}/{} ", s.screened, s.screen) } else { String::new() };
+    let counts = format!("{screened}exact {}/{}", s.registered, s.exact);
+    let cells = width.saturating_sub("ranking [] ".len() + counts.len()).min(20);
+    let full = (done * cells).checked_div(of).unwrap_or(cells).min(cells);
+    format!("ranking [{}{}] {counts}", "#".repeat(full), ".".repeat(cells - full))
 }
 
 fn render_log(app: &App, frame: &mut Frame, area: Rect) {

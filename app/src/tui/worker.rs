@@ -33,6 +33,7 @@ use crate::pipeline::execute::recorded;
 use crate::pipeline::observe::Observer;
 use crate::pipeline::perceive::{demo_scene, label_frame};
 use crate::pipeline::recorder::{Recorder, SAMPLE_HZ, arm_specs};
+use crate::pipeline::select::Progress;
 use crate::pipeline::synthesize::ROPE_TASK;
 use crate::pipeline::transfer::{TestScene, choose, judge, lay_out, see};
 use crate::pipeline::viz::{Viz, WORLD_HZ, WorldLog};
@@ -435,13 +436,16 @@ impl<S: Simulator> Worker<S> {
     fn transfer(&mut self, scene: &TestScene, no_prior: bool) -> Result<()> {
         self.no_recording("run a transfer")?;
         self.stop_playback();
-        self.send(Update::TransferProgress(format!("building and labelling the test scene {}", scene.describe())));
+        self.send(Update::TransferProgress(Progress::Stage(format!(
+            "building and labelling the test scene {}",
+            scene.describe()
+        ))));
         self.show(scene)?;
         let seen = see(&mut self.sim, scene.step(), &self.setup.model)?;
         self.setup.viz.scene(&seen.labelled);
         let updates = self.updates.clone();
-        let chosen = choose(&self.sim, &seen, &self.setup.library, &self.setup.config, no_prior, &mut |m| {
-            let _ = updates.send(Update::TransferProgress(m));
+        let chosen = choose(&self.sim, &seen, &self.setup.library, &self.setup.config, no_prior, &|p| {
+            let _ = updates.send(Update::TransferProgress(p));
         })?;
         for refusal in &chosen.refused {
             self.log(Level::Info, refusal.clone());
