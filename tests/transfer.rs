@@ -1,10 +1,12 @@
 //! End to end, headless: scripted demos synthesised into a library, a transfer to a new
-//! scene executed on the PR2 in PyBullet, its outcome and its Rerun recording; and the
-//! transfer's refusals.
+//! scene executed on the PR2 in PyBullet, its outcome and its Rerun recording (saved, and
+//! streamed to a listening viewer); and the transfer's refusals.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::net::{TcpListener, TcpStream};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 use lfd_demos::{ArmSample, ArmSpec, Camera, Cloud, DemoInfo, Library, Pose, Scene, Source};
 use serde_json::Value;
@@ -38,6 +40,56 @@ fn venv_bin(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../.venv/bin").join(name)
 }
 
+/// A Rerun server that listens for SDKs on a free port and streams what it hears to
+/// an `.rrd` file, as a viewer on another machine would receive it.
+struct Listener {
+    port: u16,
+    child: Child,
+    rrd: PathBuf,
+}
+
+impl Listener {
+    fn start(rrd: &Path) -> Self {
+        let port = TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).expect("a free port").port();
+        let child = Command::new(venv_bin("rerun"))
+            .args(["--port", &port.to_string(), "--save"])
+            .arg(rrd)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("starting rerun");
+        let until = Instant::now() + Duration::from_secs(30);
+        while TcpStream::connect(("127.0.0.1", port)).is_err() {
+            assert!(Instant::now() < until, "rerun is not listening on {port}");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        Self { port, child, rrd: rrd.to_path_buf() }
+    }
+
+    /// Waits until the file has stopped growing (the server writes behind the stream),
+    /// then stops the server.
+    fn finish(self) {
+        let size = || std::fs::metadata(&self.rrd).map_or(0, |m| m.len());
+        let until = Instant::now() + Duration::from_secs(10);
+        let mut last = size();
+        loop {
+            std::thread::sleep(Duration::from_millis(500));
+            let now = size();
+            if (now == last && now > 0) || Instant::now() > until {
+                break;
+            }
+            last = now;
+        }
+    }
+}
+
+impl Drop for Listener {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
 #[test]
 fn synthesized_demos_transfer_to_a_new_scene_and_the_recording_verifies() {
     let dir = tempfile::tempdir().unwrap();
@@ -68,6 +120,19 @@ fn synthesized_demos_transfer_to_a_new_scene_and_the_recording_verifies() {
     assert!(o.status.success(), "{}", text(&o));
     let report: Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
     assert!(report["ranking"][0]["appearance"].is_null(), "{report}");
+
+    // `--connect`: the run streams to a viewer listening at the address.
+    let streamed = dir.path().join("streamed.rrd");
+    let listener = Listener::start(&streamed);
+    let addr = format!("127.0.0.1:{}", listener.port);
+    let o = lfd(&["transfer", "--generate", "rope:2:1", "--library", lib, "--connect", &addr]);
+    assert!(o.status.success(), "{}", text(&o));
+    listener.finish();
+    let printed = Command::new(venv_bin("rerun")).args(["rrd", "print"]).arg(&streamed).output().expect("rrd print");
+    let printed = text(&printed);
+    for entity in ["scene/labels", "ranking", "world/robot/arms", "world/rope"] {
+        assert!(printed.contains(entity), "no `{entity}` reached the viewer:\n{printed}");
+    }
 }
 
 /// A library with one step-1 demo whose gripper path runs just above the table 3 m to the
