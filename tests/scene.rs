@@ -277,6 +277,22 @@ fn train_eval_and_label_with_the_patch_cnn() {
     let confusion = eval["confusion"].as_array().unwrap();
     let total: u64 = confusion.iter().flat_map(|r| r.as_array().unwrap()).map(|n| n.as_u64().unwrap()).sum();
     assert_eq!(total, eval["patches"].as_u64().unwrap());
+    // The HOG + linear SVM baseline on the same split, reported the same way.
+    let o = lfd(&["appearance", "baseline", "--data", data.to_str().unwrap(), "--c", "1", "--json"]);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let baseline: Value = serde_json::from_str(&text(&o).0).unwrap();
+    assert_eq!(baseline["patches"], eval["patches"], "the held-out scenes: {baseline}");
+    assert_eq!(baseline["classes"], eval["classes"]);
+    let accuracy = baseline["accuracy"].as_f64().unwrap();
+    let background = baseline["confusion"][3].as_array().unwrap().iter().map(|n| n.as_u64().unwrap()).sum::<u64>();
+    let majority =
+        background.max(baseline["confusion"][2].as_array().unwrap().iter().map(|n| n.as_u64().unwrap()).sum());
+    assert!(
+        accuracy > majority as f64 / total as f64,
+        "HOG + SVM beats always answering the largest class: {accuracy} vs {majority}/{total}"
+    );
+    let o = lfd(&["appearance", "baseline", "--data", data.to_str().unwrap(), "--c", "0"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
     // Label a fresh scene with it.
     let scene = dir.path().join("scene");
     assert!(generate("rope", "2", &scene, &["--seed", "3"]).status.success());

@@ -3,8 +3,8 @@
 //! streamed to a listening viewer); and the transfer's refusals.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
 use std::net::{TcpListener, TcpStream};
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 

@@ -6,9 +6,11 @@ pub mod cnn;
 pub mod color;
 pub mod dataset;
 pub mod error;
+pub mod hog;
 pub mod labels;
 pub mod patch;
 pub mod preprocess;
+pub mod svm;
 
 pub use error::AppearanceError;
 pub use labels::RopeClass;

@@ -1,12 +1,14 @@
 //! `lfd appearance`: patch datasets labelled from simulation ground truth.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use lfd_appearance::cnn::{PatchNet, TrainParams};
 use lfd_appearance::dataset::{self, Manifest, PatchSet, Sample, is_validation};
+use lfd_appearance::hog::{HOG_LEN, hog_all};
 use lfd_appearance::labels::rope_class;
+use lfd_appearance::svm::{LinearSvm, SvmParams};
 use lfd_appearance::{Crop, Downsampled, Image, PixelPoints, Preprocess, RopeClass, patches};
 use lfd_robot::pr2::Pr2;
 use lfd_robot::scene::{Scene, Surface, Task, Truth, generate};
@@ -39,6 +41,24 @@ pub enum AppearanceCommand {
     /// Accuracy, per-class precision and recall, and the confusion matrix of a model on the
     /// held-out scenes of a dataset (or all of it with --all).
     Eval(EvalArgs),
+    /// The paper's Table I baseline: linear SVMs (one class against the rest, L2 penalty,
+    /// L2 loss) on the HOG features of the patches, trained on the training scenes and
+    /// evaluated on the held-out ones as `eval` evaluates the CNN.
+    Baseline(BaselineArgs),
+}
+
+/// Arguments of `lfd appearance baseline`.
+#[derive(Debug, clap::Args)]
+pub struct BaselineArgs {
+    /// A dataset directory from `lfd appearance dataset`.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// The SVM's loss weight C (the paper's 0.001).
+    #[arg(long, default_value_t = 0.001)]
+    pub c: f64,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `lfd appearance train`.
@@ -114,6 +134,7 @@ pub fn run(args: &Args) -> Result<()> {
         AppearanceCommand::Dataset(a) => dataset(a),
         AppearanceCommand::Train(a) => train(a),
         AppearanceCommand::Eval(a) => eval(a),
+        AppearanceCommand::Baseline(a) => baseline(a),
     }
 }
 
@@ -249,14 +270,7 @@ fn train(args: &TrainArgs) -> Result<()> {
         return Err(UsageError(format!("--out: {} exists; models are never overwritten", existing.display())).into());
     }
     let data = PatchSet::load(&args.data)?;
-    let (train_x, train_y) = data.select(|s| !is_validation(s.seed));
-    let (valid_x, valid_y) = data.select(|s| is_validation(s.seed));
-    if train_y.is_empty() || valid_y.is_empty() {
-        bail!(
-            "{}: training needs scenes on both sides of the split (every fifth seed is held out); use 5 or more scenes",
-            args.data.display()
-        );
-    }
+    let ((train_x, train_y), (valid_x, valid_y)) = split(&data, &args.data)?;
     let (mean, std) = lfd_appearance::cnn::channel_stats(&train_x);
     let mut model = PatchNet::new(data.manifest.classes.clone(), mean, std, args.seed);
     let params =
@@ -305,28 +319,82 @@ fn eval(args: &EvalArgs) -> Result<()> {
     let (x, y) = data.select(|s| args.all || is_validation(s.seed));
     let k = model.info.classes.len();
     let p = model.probabilities(&x, y.len())?;
+    let predicted: Vec<usize> = p.chunks_exact(k).map(lfd_appearance::cnn::argmax).collect();
+    report(&model.info.classes, &y, &predicted, args.json, serde_json::json!({}));
+    Ok(())
+}
+
+fn baseline(args: &BaselineArgs) -> Result<()> {
+    if !(args.c > 0.0 && args.c.is_finite()) {
+        return Err(UsageError(format!("--c {}: a positive number expected", args.c)).into());
+    }
+    let data = PatchSet::load(&args.data)?;
+    let ((train_x, train_y), (valid_x, valid_y)) = split(&data, &args.data)?;
+    let started = std::time::Instant::now();
+    let features = hog_all(&train_x, train_y.len());
+    let classes = &data.manifest.classes;
+    let params = SvmParams { c: args.c, ..SvmParams::default() };
+    let svm = LinearSvm::train(&features, &train_y, classes.len(), &params)?;
+    let seconds = started.elapsed().as_secs_f64();
+    let predicted = svm.predict_all(&hog_all(&valid_x, valid_y.len()));
+    if !args.json {
+        println!(
+            "HOG ({HOG_LEN} features) + linear SVM (C = {}) trained on {} patches in {seconds:.1} s ({:?} passes)",
+            args.c,
+            train_y.len(),
+            svm.passes
+        );
+    }
+    let about =
+        serde_json::json!({ "train_patches": train_y.len(), "seconds": seconds, "c": args.c, "passes": svm.passes });
+    report(classes, &valid_y, &predicted, args.json, about);
+    Ok(())
+}
+
+/// The training and the held-out patches of `data` (read from `dir`).
+///
+/// # Errors
+/// A dataset with no scenes on one side of the split.
+#[allow(clippy::type_complexity)]
+fn split(data: &PatchSet, dir: &Path) -> Result<((Vec<u8>, Vec<i64>), (Vec<u8>, Vec<i64>))> {
+    let train = data.select(|s| !is_validation(s.seed));
+    let valid = data.select(|s| is_validation(s.seed));
+    if train.1.is_empty() || valid.1.is_empty() {
+        bail!(
+            "{}: training needs scenes on both sides of the split (every fifth seed is held out); use 5 or more scenes",
+            dir.display()
+        );
+    }
+    Ok((train, valid))
+}
+
+/// Prints the accuracy, per-class precision and recall and the confusion matrix of
+/// `predicted` against `truth` (as one JSON object with `about`'s fields added, with
+/// `json`).
+fn report(classes: &[String], truth: &[i64], predicted: &[usize], json: bool, about: serde_json::Value) {
+    let k = classes.len();
     let mut confusion = vec![vec![0usize; k]; k];
-    for (i, &truth) in y.iter().enumerate() {
-        confusion[truth as usize][lfd_appearance::cnn::argmax(&p[i * k..(i + 1) * k])] += 1;
+    for (&t, &p) in truth.iter().zip(predicted) {
+        confusion[usize::try_from(t).unwrap_or(0)][p] += 1;
     }
     let right: usize = (0..k).map(|c| confusion[c][c]).sum();
-    let accuracy = right as f64 / y.len().max(1) as f64;
+    let accuracy = right as f64 / truth.len().max(1) as f64;
     let precision: Vec<f64> =
         (0..k).map(|c| confusion[c][c] as f64 / (0..k).map(|t| confusion[t][c]).sum::<usize>().max(1) as f64).collect();
     let recall: Vec<f64> =
         (0..k).map(|c| confusion[c][c] as f64 / confusion[c].iter().sum::<usize>().max(1) as f64).collect();
-    if args.json {
-        println!(
-            "{}",
-            serde_json::json!({ "patches": y.len(), "accuracy": accuracy, "classes": model.info.classes, "precision": precision, "recall": recall, "confusion": confusion })
-        );
-        return Ok(());
+    if json {
+        let mut out = serde_json::json!({ "patches": truth.len(), "accuracy": accuracy, "classes": classes, "precision": precision, "recall": recall, "confusion": confusion });
+        if let (Some(out), serde_json::Value::Object(about)) = (out.as_object_mut(), about) {
+            out.extend(about);
+        }
+        println!("{out}");
+        return;
     }
-    println!("{} patches: accuracy {accuracy:.4}", y.len());
+    println!("{} patches: accuracy {accuracy:.4}", truth.len());
     println!("{:<12} {:>9} {:>9}   confusion (rows: truth, columns: predicted)", "class", "precision", "recall");
     for c in 0..k {
         let row: Vec<String> = confusion[c].iter().map(|n| format!("{n:>6}")).collect();
-        println!("{:<12} {:>9.4} {:>9.4}   {}", model.info.classes[c], precision[c], recall[c], row.join(""));
+        println!("{:<12} {:>9.4} {:>9.4}   {}", classes[c], precision[c], recall[c], row.join(""));
     }
-    Ok(())
 }
