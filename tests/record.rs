@@ -31,7 +31,7 @@ impl Tmux {
         static SERVERS: AtomicUsize = AtomicUsize::new(0);
         let socket = dir.join(format!("tmux-{}.sock", SERVERS.fetch_add(1, Ordering::Relaxed)));
         let command = format!(
-            "{} record --library {} --scene {scene} {extra}; echo \"lfd exited with $?\"; sleep 600",
+            "{} record --library {} --scene {scene} {extra}; printf '\\r\\nlfd exited with [%s]\\r\\n' $?; sleep 600",
             env!("CARGO_BIN_EXE_lfd"),
             library.display()
         );
@@ -109,10 +109,11 @@ impl Tmux {
 
     /// Waits until the recorder has ended; returns its exit status.
     fn wait_exit(&self, timeout: Duration) -> String {
-        let screen = self.wait_for("lfd exited with ", timeout);
-        let at = screen.find("lfd exited with ").unwrap_or(0) + "lfd exited with ".len();
-        // A killed recorder leaves its screen behind: the status is the digits alone.
-        screen[at..].chars().take_while(char::is_ascii_digit).collect()
+        let screen = self.wait_for("lfd exited with [", timeout);
+        // A killed recorder leaves its screen (and raw mode) behind: the status is printed
+        // at the start of a line of its own and read between the brackets.
+        let at = screen.find("lfd exited with [").unwrap_or(0) + "lfd exited with [".len();
+        screen[at..].split(']').next().unwrap_or_default().to_owned()
     }
 
     /// Sends `signal` to the recorder (the pane's shell's child).

@@ -225,15 +225,29 @@ pub struct TrainParams {
     pub epochs: usize,
     /// Patches per step.
     pub batch: usize,
-    /// Adam learning rate.
+    /// Adam learning rate of the first epoch.
     pub learning_rate: f64,
+    /// The learning rate the last epoch approaches: it falls from `learning_rate` along
+    /// half a cosine (SGDR without restarts); equal to `learning_rate`, it stays.
+    pub final_learning_rate: f64,
     /// Seed of initialisation, shuffling and augmentation.
     pub seed: i64,
 }
 
 impl Default for TrainParams {
     fn default() -> Self {
-        Self { epochs: 15, batch: 128, learning_rate: 1e-3, seed: 0 }
+        Self { epochs: 15, batch: 128, learning_rate: 1e-3, final_learning_rate: 1e-5, seed: 0 }
+    }
+}
+
+impl TrainParams {
+    /// The learning rate of `epoch` (from 0): cosine annealing from `learning_rate`
+    /// towards `final_learning_rate`.
+    #[must_use]
+    pub fn learning_rate_at(&self, epoch: usize) -> f64 {
+        let progress = epoch as f64 / self.epochs.max(1) as f64;
+        self.final_learning_rate
+            + 0.5 * (self.learning_rate - self.final_learning_rate) * (1.0 + (std::f64::consts::PI * progress).cos())
     }
 }
 
@@ -292,6 +306,7 @@ pub fn train(
     let mut best: Option<(f64, Vec<(String, Tensor)>)> = None;
     let mut history = Vec::new();
     for epoch in 0..params.epochs {
+        optimizer.set_lr(params.learning_rate_at(epoch));
         let order = Tensor::randperm(train.1.len() as i64, (Kind::Int64, Device::Cpu));
         let (mut total, mut batches) = (0.0, 0);
         for start in (0..train.1.len()).step_by(params.batch) {

@@ -73,10 +73,22 @@ fn seeded_training_lowers_the_loss_and_learns() {
     let (mean, std) = channel_stats(&train_x);
     let mut model = PatchNet::new(classes(2), mean, std, 0);
     let chance = accuracy(&model, &valid_x, &valid_y).unwrap();
-    let params = TrainParams { epochs: 4, batch: 32, learning_rate: 1e-3, seed: 0 };
+    let params = TrainParams { epochs: 4, batch: 32, learning_rate: 1e-3, final_learning_rate: 1e-4, seed: 0 };
     let history = train(&mut model, (&train_x, &train_y), (&valid_x, &valid_y), &params, |_, _| {}).unwrap();
     assert_eq!(history.len(), 4);
     assert!(history[3].loss < history[0].loss, "{history:?}");
     let learnt = accuracy(&model, &valid_x, &valid_y).unwrap();
     assert!(learnt > 0.9 && learnt >= chance, "accuracy {learnt} (untrained {chance})");
+}
+
+#[test]
+fn the_learning_rate_falls_along_half_a_cosine() {
+    let params = TrainParams { epochs: 10, learning_rate: 1e-3, final_learning_rate: 1e-5, ..TrainParams::default() };
+    let rates: Vec<f64> = (0..10).map(|e| params.learning_rate_at(e)).collect();
+    assert!((rates[0] - 1e-3).abs() < 1e-12, "{rates:?}");
+    assert!((rates[5] - (1e-3 + 1e-5) / 2.0).abs() < 1e-12, "halfway, half way down: {rates:?}");
+    assert!(rates.windows(2).all(|w| w[1] < w[0]), "{rates:?}");
+    assert!(rates[9] > 1e-5 && rates[9] < 4e-5, "{rates:?}");
+    let constant = TrainParams { final_learning_rate: 1e-3, ..params };
+    assert!((0..10).all(|e| (constant.learning_rate_at(e) - 1e-3).abs() < 1e-15));
 }

@@ -76,9 +76,13 @@ pub struct TrainArgs {
     /// Patches per optimisation step.
     #[arg(long, default_value_t = 128)]
     pub batch: usize,
-    /// Adam learning rate.
+    /// Adam learning rate of the first epoch.
     #[arg(long, default_value_t = 1e-3)]
     pub learning_rate: f64,
+    /// The learning rate the last epoch approaches, along half a cosine (give the
+    /// --learning-rate for a constant rate).
+    #[arg(long, default_value_t = 1e-5)]
+    pub final_learning_rate: f64,
     /// Seed of initialisation and shuffling.
     #[arg(long, default_value_t = 0)]
     pub seed: i64,
@@ -262,8 +266,11 @@ fn train(args: &TrainArgs) -> Result<()> {
     if args.device != "cpu" {
         return Err(UsageError(format!("--device {}: this build of lfd trains on the cpu", args.device)).into());
     }
-    if args.epochs == 0 || args.batch == 0 || !(args.learning_rate > 0.0 && args.learning_rate.is_finite()) {
-        return Err(UsageError("--epochs, --batch and --learning-rate must be positive".into()).into());
+    let positive = |r: f64| r > 0.0 && r.is_finite();
+    if args.epochs == 0 || args.batch == 0 || !positive(args.learning_rate) || !positive(args.final_learning_rate) {
+        return Err(
+            UsageError("--epochs, --batch, --learning-rate and --final-learning-rate must be positive".into()).into()
+        );
     }
     let sidecar = lfd_appearance::cnn::sidecar_path(&args.out);
     if let Some(existing) = [&args.out, &sidecar].into_iter().find(|p| p.exists()) {
@@ -273,8 +280,13 @@ fn train(args: &TrainArgs) -> Result<()> {
     let ((train_x, train_y), (valid_x, valid_y)) = split(&data, &args.data)?;
     let (mean, std) = lfd_appearance::cnn::channel_stats(&train_x);
     let mut model = PatchNet::new(data.manifest.classes.clone(), mean, std, args.seed);
-    let params =
-        TrainParams { epochs: args.epochs, batch: args.batch, learning_rate: args.learning_rate, seed: args.seed };
+    let params = TrainParams {
+        epochs: args.epochs,
+        batch: args.batch,
+        learning_rate: args.learning_rate,
+        final_learning_rate: args.final_learning_rate,
+        seed: args.seed,
+    };
     let started = std::time::Instant::now();
     let history =
         lfd_appearance::cnn::train(&mut model, (&train_x, &train_y), (&valid_x, &valid_y), &params, |epoch, e| {
