@@ -228,7 +228,8 @@ pub struct TrainParams {
     /// Adam learning rate of the first epoch.
     pub learning_rate: f64,
     /// The learning rate the last epoch approaches: it falls from `learning_rate` along
-    /// half a cosine (SGDR without restarts); equal to `learning_rate`, it stays.
+    /// half a cosine (SGDR without restarts); equal to `learning_rate` (the default), it
+    /// stays.
     pub final_learning_rate: f64,
     /// Seed of initialisation, shuffling and augmentation.
     pub seed: i64,
@@ -236,7 +237,7 @@ pub struct TrainParams {
 
 impl Default for TrainParams {
     fn default() -> Self {
-        Self { epochs: 15, batch: 128, learning_rate: 1e-3, final_learning_rate: 1e-5, seed: 0 }
+        Self { epochs: 15, batch: 128, learning_rate: 1e-3, final_learning_rate: 1e-3, seed: 0 }
     }
 }
 

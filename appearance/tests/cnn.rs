@@ -86,7 +86,7 @@ fn the_learning_rate_falls_along_half_a_cosine() {
     let params = TrainParams { epochs: 10, learning_rate: 1e-3, final_learning_rate: 1e-5, ..TrainParams::default() };
     let rates: Vec<f64> = (0..10).map(|e| params.learning_rate_at(e)).collect();
     assert!((rates[0] - 1e-3).abs() < 1e-12, "{rates:?}");
-    assert!((rates[5] - (1e-3 + 1e-5) / 2.0).abs() < 1e-12, "halfway, half way down: {rates:?}");
+    assert!((rates[5] - f64::midpoint(1e-3, 1e-5)).abs() < 1e-12, "halfway, half way down: {rates:?}");
     assert!(rates.windows(2).all(|w| w[1] < w[0]), "{rates:?}");
     assert!(rates[9] > 1e-5 && rates[9] < 4e-5, "{rates:?}");
     let constant = TrainParams { final_learning_rate: 1e-3, ..params };

@@ -79,10 +79,10 @@ pub struct TrainArgs {
     /// Adam learning rate of the first epoch.
     #[arg(long, default_value_t = 1e-3)]
     pub learning_rate: f64,
-    /// The learning rate the last epoch approaches, along half a cosine (give the
-    /// --learning-rate for a constant rate).
-    #[arg(long, default_value_t = 1e-5)]
-    pub final_learning_rate: f64,
+    /// Let the learning rate fall along half a cosine towards this by the last epoch
+    /// (without it, the rate stays constant).
+    #[arg(long)]
+    pub final_learning_rate: Option<f64>,
     /// Seed of initialisation and shuffling.
     #[arg(long, default_value_t = 0)]
     pub seed: i64,
@@ -267,7 +267,8 @@ fn train(args: &TrainArgs) -> Result<()> {
         return Err(UsageError(format!("--device {}: this build of lfd trains on the cpu", args.device)).into());
     }
     let positive = |r: f64| r > 0.0 && r.is_finite();
-    if args.epochs == 0 || args.batch == 0 || !positive(args.learning_rate) || !positive(args.final_learning_rate) {
+    let final_learning_rate = args.final_learning_rate.unwrap_or(args.learning_rate);
+    if args.epochs == 0 || args.batch == 0 || !positive(args.learning_rate) || !positive(final_learning_rate) {
         return Err(
             UsageError("--epochs, --batch, --learning-rate and --final-learning-rate must be positive".into()).into()
         );
@@ -284,7 +285,7 @@ fn train(args: &TrainArgs) -> Result<()> {
         epochs: args.epochs,
         batch: args.batch,
         learning_rate: args.learning_rate,
-        final_learning_rate: args.final_learning_rate,
+        final_learning_rate,
         seed: args.seed,
     };
     let started = std::time::Instant::now();
