@@ -347,7 +347,7 @@ fn train_eval_and_label_with_the_patch_cnn() {
 
 #[test]
 fn the_shipped_rope_model_labels_fresh_scenes() {
-    // Seeds far from the ones it was trained on (20000-20599).
+    // Seeds far from the ones it was trained on (20000-20999).
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("fresh");
     assert!(rope_dataset(&data, 10, 7_000_000).status.success());

@@ -23,8 +23,8 @@ use crate::pipeline::viz::{Sink, Viz};
 /// Arguments of `lfd demo`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The demo library (made on first use). Default: $LFD_CACHE/demo-library, else
-    /// ~/.cache/lfd/demo-library.
+    /// The demo library (made on first use). Default: $LFD_CACHE/demo-library-CRC, else
+    /// ~/.cache/lfd/demo-library-CRC, CRC naming the shipped model that labels its demos.
     #[arg(long)]
     pub library: Option<PathBuf>,
     /// Demos per step in a new library.
@@ -50,12 +50,25 @@ pub fn cache_dir() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(".lfd"))
 }
 
+/// The default demo library. Its demos carry the labels of the model that was shipped
+/// when they were made, so each model has its own: a new model makes a new library.
+///
+/// # Errors
+/// A model file that cannot be read.
+fn default_library() -> Result<PathBuf> {
+    let weights = std::fs::read(ROPE_MODEL).with_context(|| format!("reading the shipped model {ROPE_MODEL}"))?;
+    Ok(cache_dir().join(format!("demo-library-{:08x}", crc32fast::hash(&weights))))
+}
+
 /// Runs `lfd demo`.
 ///
 /// # Errors
 /// A library that cannot be made, and any transfer error.
 pub fn run(args: &Args) -> Result<()> {
-    let root = args.library.clone().unwrap_or_else(|| cache_dir().join("demo-library"));
+    let root = match &args.library {
+        Some(root) => root.clone(),
+        None => default_library()?,
+    };
     let library = Library::new(&root);
     let step = RopeStep::from_number(args.step)?;
     let have = library.entries()?.0.iter().filter(|e| e.info.task == ROPE_TASK).count();
