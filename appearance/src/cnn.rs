@@ -77,6 +77,55 @@ impl ModuleT for Net {
     }
 }
 
+/// The convolutions' weights reordered once into oneDNN's blocked layout, for inference
+/// (what `torch.jit.optimize_for_inference` does to a frozen model): the activations stay
+/// in that layout from the input to the pool, and no weight is reordered per batch.
+struct Packed {
+    conv1: (Tensor, Tensor),
+    conv2: (Tensor, Tensor),
+}
+
+impl Net {
+    /// The packed convolutions, or `None` when this libtorch has no oneDNN.
+    fn packed(&self) -> Option<Packed> {
+        if !tch::utils::has_mkldnn() {
+            return None;
+        }
+        let pack = |conv: &nn::Conv2D, stride: i64| {
+            let weight =
+                conv.ws.to_mkldnn().mkldnn_reorder_conv2d_weight([0, 0], [stride, stride], [1, 1], 1, None::<&[i64]>);
+            let bias = conv
+                .bs
+                .as_ref()
+                .map_or_else(|| Tensor::zeros([conv.ws.size()[0]], (Kind::Float, Device::Cpu)), Tensor::shallow_clone);
+            (weight, bias.to_mkldnn())
+        };
+        Some(Packed { conv1: pack(&self.conv1, 4), conv2: pack(&self.conv2, 1) })
+    }
+
+    /// Inference through the packed convolutions: the same function as `forward_t(x,
+    /// false)`.
+    fn infer(&self, packed: &Packed, x: &Tensor) -> Tensor {
+        let conv = |x: &Tensor, (w, b): &(Tensor, Tensor), stride: i64| {
+            x.mkldnn_convolution(w, Some(b), [0, 0], [stride, stride], [1, 1], 1).relu_()
+        };
+        let features = conv(&conv(&x.to_mkldnn(), &packed.conv1, 4), &packed.conv2, 1)
+            .max_pool2d([3, 3], [2, 2], [0, 0], [1, 1], false)
+            .to_dense(Kind::Float, false)
+            .flatten(1, -1);
+        features.apply(&self.fc6).relu().apply(&self.fc7).relu().apply(&self.fc8)
+    }
+}
+
+/// How inference runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Engine {
+    /// libtorch's layers as trained, weights in their stored layout.
+    Plain,
+    /// The convolutions' weights packed for oneDNN once per call (the default).
+    Packed,
+}
+
 /// A patch classifier with its weights.
 #[derive(Debug)]
 pub struct PatchNet {
@@ -115,37 +164,61 @@ impl PatchNet {
         self.vs.trainable_variables().iter().map(Tensor::numel).sum::<usize>() as i64
     }
 
-    /// The normalised NCHW float tensor of `count` patches (row-major RGB bytes).
+    /// The normalised NCHW float tensor of `count` patches (row-major RGB bytes): each
+    /// byte `b` of channel `c` becomes `(b / 255 - mean_c) / std_c`, looked up, in one
+    /// pass.
     pub fn input(&self, patches: &[u8], count: usize) -> Tensor {
-        let x = Tensor::from_slice(patches)
-            .view([count as i64, PATCH as i64, PATCH as i64, 3])
-            .permute([0, 3, 1, 2])
-            .contiguous()
-            .to_kind(Kind::Float)
-            / 255.0;
-        let mean = Tensor::from_slice(&self.info.mean).view([1, 3, 1, 1]);
-        let std = Tensor::from_slice(&self.info.std).view([1, 3, 1, 1]);
-        (x - mean) / std
+        use rayon::prelude::*;
+        let table: [[f32; 256]; 3] = std::array::from_fn(|c| {
+            std::array::from_fn(|b| {
+                (f32::from(u8::try_from(b).unwrap_or(u8::MAX)) / 255.0 - self.info.mean[c]) / self.info.std[c]
+            })
+        });
+        let pixels = PATCH * PATCH;
+        let mut values = vec![0.0f32; count * 3 * pixels];
+        values.par_chunks_exact_mut(3 * pixels).zip(patches.par_chunks_exact(3 * pixels)).for_each(|(out, patch)| {
+            for (p, rgb) in patch.chunks_exact(3).enumerate() {
+                for c in 0..3 {
+                    out[c * pixels + p] = table[c][usize::from(rgb[c])];
+                }
+            }
+        });
+        Tensor::from_slice(&values).view([count as i64, 3, PATCH as i64, PATCH as i64])
     }
 
     /// Class probabilities of `count` patches, row-major `count × classes`, computed in
-    /// batches of 256.
+    /// batches of 256, through convolutions packed for oneDNN when libtorch has it.
     ///
     /// # Errors
     /// [`AppearanceError::Length`] when `patches` is not `count` patches.
     pub fn probabilities(&self, patches: &[u8], count: usize) -> Result<Vec<f32>, AppearanceError> {
+        self.probabilities_by(Engine::Packed, patches, count)
+    }
+
+    /// [`PatchNet::probabilities`] computed by `engine` (`Packed` falls back to `Plain`
+    /// without oneDNN); `lfd bench appearance` compares the two.
+    ///
+    /// # Errors
+    /// As [`PatchNet::probabilities`].
+    pub fn probabilities_by(&self, engine: Engine, patches: &[u8], count: usize) -> Result<Vec<f32>, AppearanceError> {
         let per = PATCH * PATCH * 3;
         if patches.len() != count * per {
             return Err(AppearanceError::Length { what: "patch bytes", expected: count * per, got: patches.len() });
         }
         let _guard = tch::no_grad_guard();
+        let packed = match engine {
+            Engine::Packed => self.net.packed(),
+            Engine::Plain => None,
+        };
         let mut out = Vec::with_capacity(count * self.info.classes.len());
         for start in (0..count).step_by(256) {
             let n = 256.min(count - start);
-            let p = self
-                .net
-                .forward_t(&self.input(&patches[start * per..(start + n) * per], n), false)
-                .softmax(-1, Kind::Float);
+            let x = self.input(&patches[start * per..(start + n) * per], n);
+            let logits = match &packed {
+                Some(packed) => self.net.infer(packed, &x),
+                None => self.net.forward_t(&x, false),
+            };
+            let p = logits.softmax(-1, Kind::Float);
             out.extend(Vec::<f32>::try_from(p.flatten(0, -1)).unwrap_or_default());
         }
         Ok(out)
@@ -362,4 +435,43 @@ pub fn accuracy(model: &PatchNet, patches: &[u8], labels: &[i64]) -> Result<f64,
 #[must_use]
 pub fn argmax(values: &[f32]) -> usize {
     values.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(i, _)| i)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_input_is_the_normalised_nchw_tensor() {
+        let model = PatchNet::new(["a", "b"].map(String::from).into(), [0.2, 0.5, 0.7], [0.1, 0.3, 0.2], 0);
+        let count = 3;
+        let bytes: Vec<u8> = (0..count * PATCH * PATCH * 3).map(|i| u8::try_from(i * 37 % 256).unwrap_or(0)).collect();
+        let reference = (Tensor::from_slice(&bytes)
+            .view([count as i64, PATCH as i64, PATCH as i64, 3])
+            .permute([0, 3, 1, 2])
+            .to_kind(Kind::Float)
+            / 255.0
+            - Tensor::from_slice(&model.info.mean).view([1, 3, 1, 1]))
+            / Tensor::from_slice(&model.info.std).view([1, 3, 1, 1]);
+        let input = model.input(&bytes, count);
+        assert_eq!(input.size(), [3, 3, 64, 64]);
+        let largest = (input - reference).abs().max().double_value(&[]);
+        assert!(largest < 1e-6, "largest difference {largest}");
+    }
+
+    #[test]
+    fn packed_inference_computes_what_the_network_does() {
+        let model = PatchNet::new(["a", "b", "c"].map(String::from).into(), [0.5; 3], [0.25; 3], 3);
+        let Some(packed) = model.net.packed() else {
+            panic!("this libtorch has no oneDNN: inference would fall back to the plain network");
+        };
+        tch::manual_seed(4);
+        let x = Tensor::randn([37, 3, 64, 64], (Kind::Float, Device::Cpu));
+        let _guard = tch::no_grad_guard();
+        let plain = model.net.forward_t(&x, false);
+        let fast = model.net.infer(&packed, &x);
+        assert_eq!(fast.size(), [37, 3]);
+        let largest = (plain - fast).abs().max().double_value(&[]);
+        assert!(largest < 1e-4, "largest difference {largest}");
+    }
 }

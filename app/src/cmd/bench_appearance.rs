@@ -4,7 +4,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 use lfd_appearance::PATCH;
-use lfd_appearance::cnn::PatchNet;
+use lfd_appearance::cnn::{Engine, PatchNet};
 
 /// Arguments of `lfd bench appearance`.
 #[derive(Debug, clap::Args)]
@@ -28,21 +28,29 @@ pub fn run(args: &AppearanceArgs) -> Result<()> {
     let patches = args.patches as usize;
     let bytes: Vec<u8> = (0..patches * PATCH * PATCH * 3).map(|i| (i * 31 % 251) as u8).collect();
     let warm = 256.min(patches);
-    model.probabilities(&bytes[..warm * PATCH * PATCH * 3], warm)?;
-    let t = Instant::now();
-    model.probabilities(&bytes, patches)?;
-    let seconds = t.elapsed().as_secs_f64();
-    let rate = f64::from(args.patches) / seconds;
     let threads = tch::get_num_threads();
+    // The two engines in turn, twice, on the same patches: the ratio is measured side by
+    // side. The best of the two runs of each is reported.
+    let mut best = [f64::INFINITY; 2];
+    for _ in 0..2 {
+        for (k, engine) in [Engine::Plain, Engine::Packed].into_iter().enumerate() {
+            model.probabilities_by(engine, &bytes[..warm * PATCH * PATCH * 3], warm)?;
+            let t = Instant::now();
+            model.probabilities_by(engine, &bytes, patches)?;
+            best[k] = best[k].min(t.elapsed().as_secs_f64());
+        }
+    }
+    let [plain, packed] = best.map(|s| f64::from(args.patches) / s);
     if args.json {
         println!(
             "{}",
-            serde_json::json!({ "patches": args.patches, "seconds": seconds, "patches_per_s": rate, "threads": threads })
+            serde_json::json!({ "patches": args.patches, "threads": threads, "seconds": best[1], "patches_per_s": packed, "plain_patches_per_s": plain, "speedup": packed / plain })
         );
     } else {
         println!(
-            "patch CNN, batch 256, {threads} threads: {} patches in {seconds:.3} s, {rate:.0} patches/s",
-            args.patches
+            "patch CNN, batch 256, {threads} threads, {} patches: {packed:.0} patches/s with oneDNN-packed convolutions, {plain:.0} with the plain layers ({:.2}x)",
+            args.patches,
+            packed / plain
         );
     }
     Ok(())
