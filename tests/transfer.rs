@@ -4,6 +4,7 @@
 
 use std::collections::BTreeMap;
 use std::net::{TcpListener, TcpStream};
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -51,11 +52,14 @@ struct Listener {
 impl Listener {
     fn start(rrd: &Path) -> Self {
         let port = TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).expect("a free port").port();
+        // A process group of its own: the venv's `rerun` is a launcher whose server is a
+        // child process, and both must go when the test ends.
         let child = Command::new(venv_bin("rerun"))
             .args(["--port", &port.to_string(), "--save"])
             .arg(rrd)
             .stdout(Stdio::null())
             .stderr(Stdio::null())
+            .process_group(0)
             .spawn()
             .expect("starting rerun");
         let until = Instant::now() + Duration::from_secs(30);
@@ -85,7 +89,8 @@ impl Listener {
 
 impl Drop for Listener {
     fn drop(&mut self) {
-        let _ = self.child.kill();
+        let group = format!("-{}", self.child.id());
+        let _ = Command::new("kill").args(["-KILL", "--", &group]).status();
         let _ = self.child.wait();
     }
 }
