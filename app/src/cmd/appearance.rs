@@ -364,12 +364,14 @@ fn baseline(args: &BaselineArgs) -> Result<()> {
     Ok(())
 }
 
+/// Patches (row-major RGB bytes) and their labels.
+type Patches = (Vec<u8>, Vec<i64>);
+
 /// The training and the held-out patches of `data` (read from `dir`).
 ///
 /// # Errors
 /// A dataset with no scenes on one side of the split.
-#[allow(clippy::type_complexity)]
-fn split(data: &PatchSet, dir: &Path) -> Result<((Vec<u8>, Vec<i64>), (Vec<u8>, Vec<i64>))> {
+fn split(data: &PatchSet, dir: &Path) -> Result<(Patches, Patches)> {
     let train = data.select(|s| !is_validation(s.seed));
     let valid = data.select(|s| is_validation(s.seed));
     if train.1.is_empty() || valid.1.is_empty() {
