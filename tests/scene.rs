@@ -27,14 +27,14 @@ fn generate(task: &str, step: &str, out: &Path, extra: &[&str]) -> Output {
     lfd(&args)
 }
 
-/// `lfd appearance dataset --task rope --scenes SCENES --seed SEED --out OUT`.
-fn rope_dataset(out: &Path, scenes: u32, seed: u64) -> Output {
+/// `lfd appearance dataset --task TASK --scenes SCENES --seed SEED --out OUT`.
+fn dataset(task: &str, out: &Path, scenes: u32, seed: u64) -> Output {
     let (scenes, seed) = (scenes.to_string(), seed.to_string());
     lfd(&[
         "appearance",
         "dataset",
         "--task",
-        "rope",
+        task,
         "--scenes",
         &scenes,
         "--seed",
@@ -226,7 +226,7 @@ fn any_pr2_description_can_be_used_and_pybullet_errors_carry_its_message() {
 fn appearance_dataset_labels_patches_from_ground_truth() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("patches");
-    let o = rope_dataset(&out, 3, 40);
+    let o = dataset("rope", &out, 3, 40);
     assert!(o.status.success(), "{}", text(&o).1);
     let manifest: Value = serde_json::from_slice(&std::fs::read(out.join("dataset.json")).unwrap()).unwrap();
     let samples = manifest["samples"].as_array().unwrap();
@@ -249,36 +249,66 @@ fn appearance_dataset_labels_patches_from_ground_truth() {
 }
 
 #[test]
+fn towel_datasets_have_the_papers_ten_classes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("towel");
+    // Seeds 60, 61, 62: flat, folded, crumpled.
+    let o = dataset("towel", &out, 3, 60);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let manifest: Value = serde_json::from_slice(&std::fs::read(out.join("dataset.json")).unwrap()).unwrap();
+    assert_eq!(manifest["task"], "towel");
+    let classes: Vec<&str> = manifest["classes"].as_array().unwrap().iter().map(|c| c.as_str().unwrap()).collect();
+    assert_eq!(classes.len(), 10);
+    assert_eq!(classes[0], "corner-background");
+    assert_eq!(classes[9], "background");
+    let samples = manifest["samples"].as_array().unwrap();
+    let count = |class: &str, step: u64| {
+        let c = classes.iter().position(|&n| n == class).unwrap() as u64;
+        samples.iter().filter(|s| s["class"].as_u64() == Some(c) && s["step"].as_u64() == Some(step)).count()
+    };
+    // A flat towel: four corners on the table, its border, flat interior, no folds or wrinkles.
+    for class in ["corner-background", "edge-background", "flat", "background"] {
+        assert!(count(class, 1) > 0, "{class} in the flat scene");
+    }
+    assert!(count("flat", 1) > 50, "the flat towel is mostly flat interior");
+    for class in ["fold-background", "fold-interior", "wrinkled"] {
+        assert_eq!(count(class, 1), 0, "no {class} in the flat scene");
+    }
+    assert!(count("fold-background", 2) > 0, "the folded towel's fold");
+    assert!(count("wrinkled", 3) > 0, "the crumpled towel's wrinkles");
+    assert_eq!(std::fs::metadata(out.join("patches.bin")).unwrap().len(), samples.len() as u64 * 64 * 64 * 3);
+}
+
+#[test]
 fn train_eval_and_label_with_the_patch_cnn() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     let model = dir.path().join("model/rope.safetensors");
-    assert!(rope_dataset(&data, 5, 70).status.success());
-    let o = lfd(&[
-        "appearance",
-        "train",
-        "--data",
-        data.to_str().unwrap(),
-        "--out",
-        model.to_str().unwrap(),
-        "--epochs",
-        "2",
-    ]);
+    // Two datasets read as one: seeds 70-72, and 73-74 (74 is held out for validation).
+    let more = dir.path().join("more");
+    assert!(dataset("rope", &data, 3, 70).status.success());
+    assert!(dataset("rope", &more, 2, 73).status.success());
+    let (data, more) = (data.to_str().unwrap(), more.to_str().unwrap());
+    let unused = dir.path().join("unused.safetensors");
+    let o = lfd(&["appearance", "train", "--data", data, data, "--out", unused.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "a seed in two datasets: {}", text(&o).1);
+    assert!(text(&o).1.contains("scene seed 70 is also in"), "{}", text(&o).1);
+    assert!(!unused.exists());
+    let o = lfd(&["appearance", "train", "--data", data, more, "--out", model.to_str().unwrap(), "--epochs", "2"]);
     assert!(o.status.success(), "{}", text(&o).1);
     assert!(text(&o).1.contains("epoch   2/2"), "per-epoch progress: {}", text(&o).1);
     let sidecar: Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("model/rope.safetensors.json")).unwrap()).unwrap();
     assert_eq!(sidecar["training"]["parameters"], 272_676);
     assert_eq!(sidecar["training"]["history"].as_array().unwrap().len(), 2);
-    let o =
-        lfd(&["appearance", "eval", "--model", model.to_str().unwrap(), "--data", data.to_str().unwrap(), "--json"]);
+    let o = lfd(&["appearance", "eval", "--model", model.to_str().unwrap(), "--data", data, more, "--json"]);
     assert!(o.status.success(), "{}", text(&o).1);
     let eval: Value = serde_json::from_str(&text(&o).0).unwrap();
     let confusion = eval["confusion"].as_array().unwrap();
     let total: u64 = confusion.iter().flat_map(|r| r.as_array().unwrap()).map(|n| n.as_u64().unwrap()).sum();
     assert_eq!(total, eval["patches"].as_u64().unwrap());
     // The HOG + linear SVM baseline on the same split, reported the same way.
-    let o = lfd(&["appearance", "baseline", "--data", data.to_str().unwrap(), "--c", "1", "--json"]);
+    let o = lfd(&["appearance", "baseline", "--data", data, more, "--c", "1", "--json"]);
     assert!(o.status.success(), "{}", text(&o).1);
     let baseline: Value = serde_json::from_str(&text(&o).0).unwrap();
     assert_eq!(baseline["patches"], eval["patches"], "the held-out scenes: {baseline}");
@@ -291,7 +321,7 @@ fn train_eval_and_label_with_the_patch_cnn() {
         accuracy > majority as f64 / total as f64,
         "HOG + SVM beats always answering the largest class: {accuracy} vs {majority}/{total}"
     );
-    let o = lfd(&["appearance", "baseline", "--data", data.to_str().unwrap(), "--c", "0"]);
+    let o = lfd(&["appearance", "baseline", "--data", data, more, "--c", "0"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
     // Label a fresh scene with it.
     let scene = dir.path().join("scene");
@@ -339,31 +369,46 @@ fn train_eval_and_label_with_the_patch_cnn() {
         "--model",
         dir.path().join("absent.safetensors").to_str().unwrap(),
         "--data",
-        data.to_str().unwrap(),
+        data,
+        more,
     ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o).1.contains("absent.safetensors"), "{}", text(&o).1);
 }
 
-#[test]
-fn the_shipped_rope_model_labels_fresh_scenes() {
-    // Seeds far from the ones it was trained on (20000-20999).
-    let dir = tempfile::tempdir().unwrap();
+/// The accuracy of a shipped model on `scenes` fresh scenes of `task` from `seed` on.
+fn shipped_model_accuracy(task: &str, scenes: u32, seed: u64) -> f64 {
+    let dir = tempfile::tempdir().expect("a temporary directory");
     let data = dir.path().join("fresh");
-    assert!(rope_dataset(&data, 10, 7_000_000).status.success());
-    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../appearance/models/rope.safetensors");
+    assert!(dataset(task, &data, scenes, seed).status.success());
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../appearance/models/{task}.safetensors"));
     let o = lfd(&[
         "appearance",
         "eval",
         "--model",
-        model.to_str().unwrap(),
+        model.to_str().expect("a UTF-8 path"),
         "--data",
-        data.to_str().unwrap(),
+        data.to_str().expect("a UTF-8 path"),
         "--all",
         "--json",
     ]);
     assert!(o.status.success(), "{}", text(&o).1);
-    let eval: Value = serde_json::from_str(&text(&o).0).unwrap();
-    let accuracy = eval["accuracy"].as_f64().unwrap();
-    assert!(accuracy >= 0.98, "the shipped model reaches {accuracy} on fresh scenes: {eval}");
+    let eval: Value = serde_json::from_str(&text(&o).0).expect("eval's JSON");
+    eprintln!("{task}: {eval}");
+    eval["accuracy"].as_f64().expect("an accuracy")
+}
+
+#[test]
+fn the_shipped_rope_model_labels_fresh_scenes() {
+    // Seeds far from the ones it was trained on (20000-20999).
+    let accuracy = shipped_model_accuracy("rope", 10, 7_000_000);
+    assert!(accuracy >= 0.98, "the shipped rope model reaches {accuracy} on fresh scenes");
+}
+
+#[test]
+fn the_shipped_towel_model_labels_fresh_scenes() {
+    // Seeds far from the ones it was trained on (0-399).
+    let accuracy = shipped_model_accuracy("towel", 6, 7_000_000);
+    // 0.948 when the model was made (0.9395 on its own held-out scenes).
+    assert!(accuracy >= 0.92, "the shipped towel model reaches {accuracy} on fresh scenes");
 }

@@ -11,6 +11,7 @@ mod cli_error;
 mod cloud_io;
 mod cmd;
 mod output;
+mod patch_labels;
 mod pipeline;
 mod ply;
 mod rpm_args;

@@ -127,6 +127,71 @@ impl CameraFrame {
         }
         cloud
     }
+
+    /// Shades the pixels showing `body` by the surface the depth image shows: Lambertian
+    /// light from `towards_light` (world frame) on normals estimated from neighbouring
+    /// depths, relative to a surface facing straight up, and a darker line where the
+    /// body lies over a farther part of itself (the contact shadow of a cloth's edge or
+    /// fold on the cloth beneath). Neighbours are on another layer when their depths
+    /// differ by more than 4 mm and more than a slope of 56° would give. The simulator's renderer draws a soft body in one flat
+    /// colour, which shows its outline but none of its wrinkles or folds.
+    pub fn shade_body(&mut self, body: i32, towards_light: &Vector3<f64>) {
+        const AMBIENT: f64 = 0.35;
+        const STEP_M: f64 = 0.004;
+        // tan(56°): the depth step per pixel footprint of the steepest surface.
+        const SLOPE: f64 = 1.5;
+        const SHADOW: f64 = 0.7;
+        let k = self.intrinsics;
+        let (w, h) = (k.width as usize, k.height as usize);
+        let is_body = |i: usize| self.segmentation[i].is_some_and(|(b, _)| b == body);
+        let point = |i: usize| {
+            let z = f64::from(self.depth_m[i]);
+            let (u, v) = ((i % w) as f64, (i / w) as f64);
+            Vector3::new((u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z)
+        };
+        let light = self.world_from_camera.rotation.inverse() * towards_light.normalize();
+        let up = self.world_from_camera.rotation.inverse() * Vector3::z();
+        let lambert = |n: &Vector3<f64>| AMBIENT + (1.0 - AMBIENT) * n.dot(&light).max(0.0);
+        let flat = lambert(&up);
+        let mut shade: Vec<Option<f64>> = vec![None; w * h];
+        for v in 1..h.saturating_sub(1) {
+            for u in 1..w.saturating_sub(1) {
+                let i = v * w + u;
+                if !is_body(i) {
+                    continue;
+                }
+                let here = point(i);
+                let step = STEP_M.max(SLOPE * here.z / k.fx);
+                // The neighbour on each side on the same surface, else the pixel itself.
+                let near =
+                    |j: usize| (is_body(j) && (f64::from(self.depth_m[j]) - here.z).abs() < step).then(|| point(j));
+                let side = |a: usize, b: usize| match (near(a), near(b)) {
+                    (Some(p), Some(q)) => Some(q - p),
+                    (Some(p), None) => Some(here - p),
+                    (None, Some(q)) => Some(q - here),
+                    (None, None) => None,
+                };
+                let (Some(du), Some(dv)) = (side(i - 1, i + 1), side(i - w, i + w)) else { continue };
+                let mut n = du.cross(&dv);
+                if n.norm() < 1e-12 {
+                    continue;
+                }
+                n.normalize_mut();
+                if n.dot(&here) > 0.0 {
+                    n = -n;
+                }
+                let beneath = [i - 1, i + 1, i - w, i + w]
+                    .iter()
+                    .any(|&j| is_body(j) && f64::from(self.depth_m[j]) - here.z >= step);
+                shade[i] = Some(lambert(&n) / flat * if beneath { SHADOW } else { 1.0 });
+            }
+        }
+        for (i, s) in shade.iter().enumerate().filter_map(|(i, s)| s.map(|s| (i, s))) {
+            for c in &mut self.rgb[3 * i..3 * i + 3] {
+                *c = (f64::from(*c) * s).round().clamp(0.0, 255.0) as u8;
+            }
+        }
+    }
 }
 
 /// Metric depth from an OpenGL depth-buffer value in [0, 1] (1 = far plane: nothing hit).
@@ -141,6 +206,68 @@ pub fn linear_depth(buffer: f32, near_m: f64, far_m: f64) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use nalgebra::Translation3;
+
+    /// A camera 1 m above a table at z = 0 looking straight down, and a frame of one body
+    /// (7) whose depth `depth(u, v)` gives, coloured 200 grey.
+    fn looking_down(depth: impl Fn(f64, f64) -> f32) -> CameraFrame {
+        let k = Intrinsics::kinect(320, 240);
+        let world_from_camera = Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, 1.0),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+        );
+        let n = (k.width * k.height) as usize;
+        let depth_m = (0..n)
+            .map(|i| {
+                let (u, v) = ((i % k.width as usize) as f64, (i / k.width as usize) as f64);
+                depth((u - k.cx) / k.fx, (v - k.cy) / k.fy)
+            })
+            .collect();
+        CameraFrame {
+            intrinsics: k,
+            world_from_camera,
+            rgb: vec![200; 3 * n],
+            depth_m,
+            segmentation: vec![Some((7, -1)); n],
+        }
+    }
+
+    fn grey_at(frame: &CameraFrame, u: usize, v: usize) -> u8 {
+        frame.rgb[3 * (v * frame.intrinsics.width as usize + u)]
+    }
+
+    #[test]
+    fn soft_bodies_are_shaded_by_the_surface_the_depth_shows() {
+        let light = Vector3::new(0.4, -0.3, 1.0);
+        let lambert = |n: Vector3<f64>| 0.35 + 0.65 * n.normalize().dot(&light.normalize()).max(0.0);
+        let flat = lambert(Vector3::z());
+        // A flat towel keeps the renderer's colour.
+        let mut frame = looking_down(|_, _| 1.0);
+        frame.shade_body(7, &light);
+        assert!(frame.rgb.iter().all(|&c| c == 200));
+        // A plane z = -a x (normal (a, 0, 1)): the ray (x, y, 1) from the camera meets it at
+        // depth 1 / (1 - a x).
+        for a in [0.5, -0.5] {
+            let mut frame = looking_down(|x, _| (1.0 / (1.0 - a * x)) as f32);
+            frame.shade_body(7, &light);
+            let expected = 200.0 * lambert(Vector3::new(a, 0.0, 1.0)) / flat;
+            let got = f64::from(grey_at(&frame, 160, 120));
+            assert!((got - expected).abs() <= 1.0, "slope {a}: {got} vs {expected}");
+        }
+        // Another body is left alone.
+        let mut frame = looking_down(|x, _| (1.0 / (1.0 - 0.5 * x)) as f32);
+        frame.shade_body(8, &light);
+        assert!(frame.rgb.iter().all(|&c| c == 200));
+        // A layer 1 cm above another (x < 0): its border is darker, the layers either side
+        // are not.
+        let mut frame = looking_down(|x, _| if x < 0.0 { 1.0 } else { 1.01 });
+        frame.shade_body(7, &light);
+        let border = (0..320_usize).rev().find(|&u| (u as f64) < frame.intrinsics.cx).unwrap();
+        assert_eq!(grey_at(&frame, border, 120), 140);
+        assert_eq!(grey_at(&frame, border - 3, 120), 200);
+        assert_eq!(grey_at(&frame, border + 3, 120), 200);
+    }
 
     /// A point seen by the camera projects, through the GL view and projection, to the
     /// pixel the intrinsics give it, and back-projects to itself.

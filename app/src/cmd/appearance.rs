@@ -1,24 +1,20 @@
 //! `lfd appearance`: patch datasets labelled from simulation ground truth.
 
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use lfd_appearance::cnn::{PatchNet, TrainParams};
-use lfd_appearance::dataset::{self, Manifest, PatchSet, Sample, is_validation};
+use lfd_appearance::dataset::{self, Manifest, PatchSet, is_validation};
 use lfd_appearance::hog::{HOG_LEN, hog_all};
-use lfd_appearance::labels::rope_class;
 use lfd_appearance::svm::{LinearSvm, SvmParams};
-use lfd_appearance::{Crop, Downsampled, Image, PixelPoints, Preprocess, RopeClass, patches};
 use lfd_robot::pr2::Pr2;
-use lfd_robot::scene::{Scene, Surface, Task, Truth, generate};
+use lfd_robot::scene::{Task, generate};
+use lfd_robot::sim::WorldConfig;
 use lfd_robot::sim::pybullet::PyBullet;
-use lfd_robot::sim::{Table, WorldConfig};
-use rand::SeedableRng;
-use rand::seq::SliceRandom;
-use rand_chacha::ChaCha8Rng;
 
 use crate::cli_error::UsageError;
+use crate::patch_labels::{class_names, label_scene};
 
 /// Arguments of `lfd appearance`.
 #[derive(Debug, clap::Args)]
@@ -50,9 +46,9 @@ pub enum AppearanceCommand {
 /// Arguments of `lfd appearance baseline`.
 #[derive(Debug, clap::Args)]
 pub struct BaselineArgs {
-    /// A dataset directory from `lfd appearance dataset`.
-    #[arg(long)]
-    pub data: PathBuf,
+    /// Dataset directories from `lfd appearance dataset` (one or more, of distinct seeds).
+    #[arg(long, required = true, num_args = 1..)]
+    pub data: Vec<PathBuf>,
     /// The SVM's loss weight C (the paper's 0.001).
     #[arg(long, default_value_t = 0.001)]
     pub c: f64,
@@ -64,9 +60,9 @@ pub struct BaselineArgs {
 /// Arguments of `lfd appearance train`.
 #[derive(Debug, clap::Args)]
 pub struct TrainArgs {
-    /// A dataset directory from `lfd appearance dataset`.
-    #[arg(long)]
-    pub data: PathBuf,
+    /// Dataset directories from `lfd appearance dataset` (one or more, of distinct seeds).
+    #[arg(long, required = true, num_args = 1..)]
+    pub data: Vec<PathBuf>,
     /// The model to write (safetensors; the sidecar goes to MODEL.json).
     #[arg(long)]
     pub out: PathBuf,
@@ -97,9 +93,9 @@ pub struct EvalArgs {
     /// The model.
     #[arg(long)]
     pub model: PathBuf,
-    /// A dataset directory.
-    #[arg(long)]
-    pub data: PathBuf,
+    /// Dataset directories from `lfd appearance dataset` (one or more, of distinct seeds).
+    #[arg(long, required = true, num_args = 1..)]
+    pub data: Vec<PathBuf>,
     /// Evaluate on every scene, not only the held-out ones.
     #[arg(long)]
     pub all: bool,
@@ -111,7 +107,9 @@ pub struct EvalArgs {
 /// Arguments of `lfd appearance dataset`.
 #[derive(Debug, clap::Args)]
 pub struct DatasetArgs {
-    /// rope (towel datasets are not available yet).
+    /// rope (endpoint, crossing, regular, background) or towel (the paper's ten classes:
+    /// corner, edge and fold against the table or the towel, flat and wrinkled interior,
+    /// background).
     #[arg(long)]
     pub task: String,
     /// Number of scenes; they use seeds FIRST, FIRST+1, ... and cycle through the steps.
@@ -123,8 +121,8 @@ pub struct DatasetArgs {
     /// Output directory (must not exist).
     #[arg(long)]
     pub out: PathBuf,
-    /// Background patches kept per rope patch (table points are removed by preprocessing
-    /// but the class must still be learnt).
+    /// Background patches kept per patch of the rope or towel (table points are removed
+    /// by preprocessing but the class must still be learnt).
     #[arg(long, default_value_t = 0.3)]
     pub background_ratio: f64,
 }
@@ -143,9 +141,7 @@ pub fn run(args: &Args) -> Result<()> {
 }
 
 fn dataset(args: &DatasetArgs) -> Result<()> {
-    if args.task != "rope" {
-        return Err(UsageError(format!("--task {}: only rope datasets can be made so far", args.task)).into());
-    }
+    let task = Task::parse(&args.task).map_err(|e| UsageError(format!("--task: {e}")))?;
     if !(args.background_ratio.is_finite() && args.background_ratio >= 0.0) {
         return Err(UsageError(format!(
             "--background-ratio {}: a non-negative number expected",
@@ -171,7 +167,7 @@ fn dataset(args: &DatasetArgs) -> Result<()> {
     for k in 0..u64::from(args.scenes) {
         let seed = args.seed + k;
         let step = (k % 3 + 1).to_string();
-        let scene = generate(&mut sim, Task::Rope, &step, seed, &table)?;
+        let scene = generate(&mut sim, task, &step, seed, &table)?;
         let (mut these, patch_bytes) = label_scene(&scene, &table, args.background_ratio, seed)?;
         samples.append(&mut these);
         bytes.extend_from_slice(&patch_bytes);
@@ -182,14 +178,14 @@ fn dataset(args: &DatasetArgs) -> Result<()> {
     if tty {
         eprintln!();
     }
-    let counts: Vec<usize> =
-        (0..RopeClass::ALL.len()).map(|c| samples.iter().filter(|s| s.class == c).count()).collect();
+    let classes = class_names(task);
+    let counts: Vec<usize> = (0..classes.len()).map(|c| samples.iter().filter(|s| s.class == c).count()).collect();
     let manifest = Manifest {
         format: dataset::FORMAT.into(),
         version: 1,
-        task: "rope".into(),
+        task: args.task.clone(),
         patch: lfd_appearance::PATCH,
-        classes: RopeClass::ALL.iter().map(|c| c.name().to_owned()).collect(),
+        classes: classes.clone(),
         class_counts: counts.clone(),
         samples,
     };
@@ -197,7 +193,7 @@ fn dataset(args: &DatasetArgs) -> Result<()> {
         &args.out,
         &[("patches.bin", bytes), ("dataset.json", serde_json::to_vec_pretty(&manifest)?)],
     )?;
-    let summary: Vec<String> = RopeClass::ALL.iter().zip(&counts).map(|(c, n)| format!("{n} {}", c.name())).collect();
+    let summary: Vec<String> = classes.iter().zip(&counts).map(|(c, n)| format!("{n} {c}")).collect();
     println!(
         "{} patches from {} scenes ({}) written to {}",
         counts.iter().sum::<usize>(),
@@ -206,60 +202,6 @@ fn dataset(args: &DatasetArgs) -> Result<()> {
         args.out.display()
     );
     Ok(())
-}
-
-/// The patches of one scene: every point that survives preprocessing, plus a share of
-/// the background it removed, each with its class.
-fn label_scene(scene: &Scene, table: &Table, background_ratio: f64, seed: u64) -> Result<(Vec<Sample>, Vec<u8>)> {
-    let Truth::Rope(truth) = &scene.truth else { bail!("a rope scene was expected") };
-    let c = &scene.cloud;
-    let positions: Vec<[f64; 3]> = c.cloud.points.iter().map(|p| [p.x, p.y, p.z]).collect();
-    let cloud = PixelPoints { positions: &positions, rgb: &c.cloud.rgb, pixels: &c.cloud.pixels };
-    let k = &scene.frame.intrinsics;
-    let kept =
-        Preprocess { crop: Some(Crop::above_table(table.x_m, table.y_m, table.top_z_m)), ..Preprocess::default() }
-            .run(cloud, k.width, k.height)?;
-    let everything = Preprocess {
-        crop: Some(Crop::above_table(table.x_m, table.y_m, table.top_z_m)),
-        background: Vec::new(),
-        ..Preprocess::default()
-    }
-    .run(cloud, k.width, k.height)?;
-    let crossings: Vec<[f64; 2]> =
-        truth.configuration.crossings.iter().map(|x| [x.position[0], x.position[1]]).collect();
-    // rope_s runs along the rope's capsules at their nominal length; so does this.
-    let length = scene.rope.length_m();
-    let class_of = |representative: usize, position: [f64; 3]| {
-        let on_rope = c.surface[representative] == Surface::Rope;
-        rope_class(on_rope.then_some(c.rope_s_m[representative]), length, position, &crossings)
-    };
-    // Each voxel's pixel and class; voxels in a margin between classes have none.
-    let labelled = |d: &Downsampled| -> Vec<([u32; 2], RopeClass)> {
-        d.representative
-            .iter()
-            .zip(&d.points)
-            .zip(&d.pixels)
-            .filter_map(|((&r, &p), &px)| class_of(r, p).map(|class| (px, class)))
-            .collect()
-    };
-    let mut chosen = labelled(&kept);
-    let rope = chosen.iter().filter(|(_, cl)| *cl != RopeClass::Background).count();
-    let kept_pixels: std::collections::HashSet<[u32; 2]> = kept.pixels.iter().copied().collect();
-    let mut removed: Vec<([u32; 2], RopeClass)> = labelled(&everything)
-        .into_iter()
-        .filter(|(px, cl)| *cl == RopeClass::Background && !kept_pixels.contains(px))
-        .collect();
-    removed.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
-    removed.truncate((rope as f64 * background_ratio).round() as usize);
-    chosen.extend(removed);
-    let image = Image::new(k.width, k.height, &scene.frame.rgb)?;
-    let pixels: Vec<[u32; 2]> = chosen.iter().map(|(px, _)| *px).collect();
-    let bytes = patches(&image, &pixels)?;
-    let samples = chosen
-        .into_iter()
-        .map(|(pixel, class)| Sample { seed, step: scene.step, class: class as usize, pixel })
-        .collect();
-    Ok((samples, bytes))
 }
 
 fn train(args: &TrainArgs) -> Result<()> {
@@ -277,8 +219,8 @@ fn train(args: &TrainArgs) -> Result<()> {
     if let Some(existing) = [&args.out, &sidecar].into_iter().find(|p| p.exists()) {
         return Err(UsageError(format!("--out: {} exists; models are never overwritten", existing.display())).into());
     }
-    let data = PatchSet::load(&args.data)?;
-    let ((train_x, train_y), (valid_x, valid_y)) = split(&data, &args.data)?;
+    let data = PatchSet::load_all(&args.data)?;
+    let ((train_x, train_y), (valid_x, valid_y)) = split(&data)?;
     let (mean, std) = lfd_appearance::cnn::channel_stats(&train_x);
     let mut model = PatchNet::new(data.manifest.classes.clone(), mean, std, args.seed);
     let params = TrainParams {
@@ -320,7 +262,7 @@ fn train(args: &TrainArgs) -> Result<()> {
 
 fn eval(args: &EvalArgs) -> Result<()> {
     let model = PatchNet::load(&args.model)?;
-    let data = PatchSet::load(&args.data)?;
+    let data = PatchSet::load_all(&args.data)?;
     if model.info.classes != data.manifest.classes {
         bail!(
             "{}: the model's classes {:?} are not the dataset's {:?}",
@@ -341,8 +283,8 @@ fn baseline(args: &BaselineArgs) -> Result<()> {
     if !(args.c > 0.0 && args.c.is_finite()) {
         return Err(UsageError(format!("--c {}: a positive number expected", args.c)).into());
     }
-    let data = PatchSet::load(&args.data)?;
-    let ((train_x, train_y), (valid_x, valid_y)) = split(&data, &args.data)?;
+    let data = PatchSet::load_all(&args.data)?;
+    let ((train_x, train_y), (valid_x, valid_y)) = split(&data)?;
     let started = std::time::Instant::now();
     let features = hog_all(&train_x, train_y.len());
     let classes = &data.manifest.classes;
@@ -367,17 +309,16 @@ fn baseline(args: &BaselineArgs) -> Result<()> {
 /// Patches (row-major RGB bytes) and their labels.
 type Patches = (Vec<u8>, Vec<i64>);
 
-/// The training and the held-out patches of `data` (read from `dir`).
+/// The training and the held-out patches of `data`.
 ///
 /// # Errors
 /// A dataset with no scenes on one side of the split.
-fn split(data: &PatchSet, dir: &Path) -> Result<(Patches, Patches)> {
+fn split(data: &PatchSet) -> Result<(Patches, Patches)> {
     let train = data.select(|s| !is_validation(s.seed));
     let valid = data.select(|s| is_validation(s.seed));
     if train.1.is_empty() || valid.1.is_empty() {
         bail!(
-            "{}: training needs scenes on both sides of the split (every fifth seed is held out); use 5 or more scenes",
-            dir.display()
+            "--data: training needs scenes on both sides of the split (every fifth seed is held out); use 5 or more scenes"
         );
     }
     Ok((train, valid))

@@ -22,6 +22,8 @@ use crate::pr2::{Arm, Pr2, finger_angle_for_opening, opening_for_finger_angle};
 /// counterbalance its description does not model; without one, motors at the
 /// description's effort limits (30 N·m) let an outstretched arm sag.
 const ARM_FORCE_NM: f64 = 400.0;
+/// Direction towards the light of the camera's renderer, world frame.
+const LIGHT_DIRECTION: [f64; 3] = [0.4, -0.3, 1.0];
 /// Force limit of the finger motors.
 const FINGER_FORCE_NM: f64 = 5.0;
 /// Speed limit of the fingers, rad/s.
@@ -669,7 +671,7 @@ impl Simulator for PyBullet {
                         "springDampingStiffness" => 0.1,
                         "springBendingStiffness" => 2.0,
                         "springDampingAllDirections" => 1,
-                        "useSelfCollision" => 0,
+                        "useSelfCollision" => 1,
                         "frictionCoeff" => 0.8,
                         "useFaceContact" => 1,
                         "collisionMargin" => 0.004,
@@ -792,7 +794,7 @@ impl Simulator for PyBullet {
                     "renderer" => renderer,
                     "flags" => flags,
                     "shadow" => 0,
-                    "lightDirection" => [0.4, -0.3, 1.0],
+                    "lightDirection" => LIGHT_DIRECTION,
                 )),
             )?;
             let item = |i: usize| image.get_item(i).map_err(python_error("getCameraImage"));
@@ -822,6 +824,12 @@ impl Simulator for PyBullet {
                     .map(|s| (s >= 0).then(|| (s & ((1 << 24) - 1), (s >> 24) - 1)))
                     .collect(),
             })
+        })
+        .map(|mut frame| {
+            if let Some(towel) = &self.towel {
+                frame.shade_body(towel.body, &Vector3::from(LIGHT_DIRECTION));
+            }
+            frame
         })
     }
 

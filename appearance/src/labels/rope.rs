@@ -1,5 +1,4 @@
-//! Patch labels from simulation ground truth instead of by hand (paper section IV's
-//! classes for the rope).
+//! The rope's classes (paper section IV): endpoint, crossing, regular, background.
 
 use serde::{Deserialize, Serialize};
 
