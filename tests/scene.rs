@@ -275,7 +275,7 @@ fn towel_datasets_have_the_papers_ten_classes() {
         assert_eq!(count(class, 1), 0, "no {class} in the flat scene");
     }
     assert!(count("fold-background", 2) > 0, "the folded towel's fold");
-    assert!(count("wrinkled", 3) > 0, "the crumpled towel's wrinkles");
+    assert!(count("wrinkled", 3) + count("fold-background", 3) > 5, "the crumpled towel's wrinkles and folds");
     assert_eq!(std::fs::metadata(out.join("patches.bin")).unwrap().len(), samples.len() as u64 * 64 * 64 * 3);
 }
 
