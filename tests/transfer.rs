@@ -120,6 +120,20 @@ fn synthesized_demos_transfer_to_a_new_scene_and_the_recording_verifies() {
     assert!(verify.status.success(), "rerun rrd verify: {}", text(&verify));
     assert_eq!(snapshot(&library), before, "a transfer changed the library");
 
+    // Chaining the steps from a straight rope: with no step-1 demos the trial ends at
+    // step 1, refused with the library's reason, and the library is untouched.
+    let o = lfd(&["bench", "knot", "--library", lib, "--trials", "1", "--seed", "5", "--json"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let knot: Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    assert_eq!(knot["knotted"], 0, "{knot}");
+    assert_eq!(knot["trials"][0]["seed"], 5, "{knot}");
+    assert_eq!(knot["trials"][0]["steps"].as_array().map(Vec::len), Some(0), "{knot}");
+    assert!(
+        knot["trials"][0]["refused"].as_str().is_some_and(|why| why.starts_with("step 1:") && why.contains("no demos")),
+        "{knot}"
+    );
+    assert_eq!(snapshot(&library), before, "the knot benchmark changed the library");
+
     // Without the prior the ranking carries no appearance term.
     let o = lfd(&["transfer", "--generate", "rope:2:1", "--library", lib, "--no-prior", "--json"]);
     assert!(o.status.success(), "{}", text(&o));

@@ -10,6 +10,7 @@
 mod cli_error;
 mod cloud_io;
 mod cmd;
+mod heap;
 mod output;
 mod patch_labels;
 mod pipeline;

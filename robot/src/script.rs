@@ -7,8 +7,14 @@
 //!   rope and across it about 0.45 m from the end.
 //! - Step 2 (a loop to `OUUO`): the end whose strand passes under at the loop's crossing
 //!   is laid across the loop's arc from outside.
-//! - Step 3 (`OUUO` to an overhand knot) needs an end passed under a strand, which no
-//!   single carry does: there is no scripted demonstration of it.
+//! - Step 3 (`OUUO` to an overhand knot) needs the free end, which lies inside the
+//!   knot's last lobe, passed under the lobe's strand. A carry cannot pass anything
+//!   under, but it can lay that strand over the end, which comes to the same crossing:
+//!   a point of the strand is lifted (4.5 cm only) and laid down just beyond the end, so
+//!   that one leg of the V the strand then forms crosses the end's tail and the other
+//!   passes around its tip. Where the V comes to lie is predicted from the centre line (a
+//!   taut string dragged at one point), and only carries whose predicted rope is an
+//!   overhand knot, with the new crossing clear of the others, are planned.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector2, Vector3};
 
@@ -16,8 +22,8 @@ use crate::error::RobotError;
 use crate::kinematics::IkParams;
 use crate::motion::{LineParams, move_tool_line};
 use crate::pr2::{Arm, pointing_down};
-use crate::scene::knot::{arc_lengths, crossing_configuration};
-use crate::scene::rope::{RopeStep, WORKSPACE_M};
+use crate::scene::knot::{Crossing, CrossingConfiguration, arc_lengths, crossing_configuration, knot_determinant};
+use crate::scene::rope::{RopeStep, WORKSPACE_M, overhand};
 use crate::sim::{Held, Simulator, Table};
 use crate::teleop::{MotionParams, close_gripper, home, move_tool, open_gripper, solve_tool_ik};
 
@@ -55,6 +61,20 @@ impl Default for CarryHeights {
     }
 }
 
+impl CarryHeights {
+    /// The heights of the carries of `step`. Step 3 lifts its strand only 4.5 cm: lifted
+    /// 9 cm, a point of the knot's last lobe takes most of the lobe off the table and the
+    /// knot collapses (seeds 100000-100039: 1 of 15 performed carries right at 9 cm, 7 of
+    /// 15 at 4.5 cm).
+    #[must_use]
+    pub fn of(step: RopeStep) -> Self {
+        match step {
+            RopeStep::NoCrossing | RopeStep::Loop => Self::default(),
+            RopeStep::ReadyToPull => Self { lift_m: 0.045, ..Self::default() },
+        }
+    }
+}
+
 /// Lateral distance of the detour past the crossed strand, metres.
 const OUTSIDE_M: f64 = 0.09;
 /// How far beyond the crossed strand the carried point is laid down, metres. Step 2 on
@@ -78,10 +98,7 @@ pub fn plan(step: RopeStep, centre_line: &[Point3<f64>]) -> Vec<Carry> {
     let candidates = match step {
         RopeStep::NoCrossing => loop_carries(centre_line),
         RopeStep::Loop => over_loop_carries(centre_line),
-        // The final pull passes an end under a strand, which a carry (always laying the
-        // carried strand on top) cannot do; a strand's middle laid across a tail crosses
-        // it twice.
-        RopeStep::ReadyToPull => Vec::new(),
+        RopeStep::ReadyToPull => cover_carries(centre_line),
     };
     candidates
         .into_iter()
@@ -181,6 +198,129 @@ fn over_loop_carries(line: &[Point3<f64>]) -> Vec<Carry> {
     vec![carry_of(line, end, vec![at + outward * OUTSIDE_M, at - outward * BEYOND_M])]
 }
 
+/// Step 3: grasp points clear of the crossings and of the ends, and every pass of the
+/// predicted knot this far from the others and from the ends (where a strand lands is
+/// known to a few centimetres), metres.
+const COVER_CLEAR_M: f64 = 0.015;
+/// Step 3: drop points are tried on a grid of this spacing around the grasp...
+const COVER_GRID_M: f64 = 0.015;
+/// ... out to this distance from it, metres.
+const COVER_REACH_M: f64 = 0.15;
+/// Step 3: the rope this far along on either side of the grasp must end up farther from
+/// the carried point than it was (the strand is pulled taut, not pushed into a heap),
+/// metres of arc.
+const COVER_TAUT_M: [f64; 2] = [0.04, 0.08];
+/// Step 3: at most this many carries are planned (the steadiest first).
+const COVER_CARRIES: usize = 4;
+/// Step 3: the carried point is laid down this far beyond the drop point of the
+/// prediction, along the carry: the strand's legs sag rather than lie straight, and land
+/// short of where the taut string would. Seeds 100000-100039: 7 of 15 performed carries
+/// right at 1.5 cm, 5 of 13 at 0.
+const COVER_BEYOND_M: f64 = 0.015;
+
+/// Step 3: the carries whose predicted rope ([`laid_over`]) is an overhand knot with its
+/// passes clear of each other, the strand pulled taut; those whose drop point has the
+/// most grid neighbours that predict the same first (they stand the most error in where
+/// the strand lands), then the shortest.
+fn cover_carries(line: &[Point3<f64>]) -> Vec<Carry> {
+    let arc = arc_lengths(line);
+    let total = arc[line.len() - 1];
+    let clear = |s: &[f64], at: f64| {
+        at > COVER_CLEAR_M && at < total - COVER_CLEAR_M && s.iter().all(|p| (p - at).abs() > COVER_CLEAR_M)
+    };
+    let passes = |config: &CrossingConfiguration| -> Vec<f64> {
+        config.crossings.iter().flat_map(|c| [c.over_s_m, c.under_s_m]).collect()
+    };
+    let original = crossing_configuration(line);
+    let before = passes(&original);
+    let is_original = |c: &Crossing| {
+        original
+            .crossings
+            .iter()
+            .any(|o| (o.over_s_m - c.over_s_m).abs() < 0.01 && (o.under_s_m - c.under_s_m).abs() < 0.01)
+    };
+    let knotted = |grasp: usize, drop: Vector2<f64>| {
+        let laid = laid_over(line, &arc, grasp, drop);
+        let config = crossing_configuration(&laid);
+        let after = passes(&config);
+        // The passes of the crossings the carry makes, each clear of every other pass and
+        // of the ends.
+        let made = config.crossings.iter().filter(|c| !is_original(c)).flat_map(|c| [c.over_s_m, c.under_s_m]);
+        config.matches(&overhand())
+            && knot_determinant(&laid) == 3
+            && made.into_iter().all(|at| {
+                let others: Vec<f64> = after.iter().copied().filter(|s| (s - at).abs() > 1e-9).collect();
+                clear(&others, at)
+            })
+    };
+    let taut = |grasp: usize, drop: Vector2<f64>| {
+        let g = xy(&line[grasp]);
+        (0..line.len())
+            .filter(|&i| (COVER_TAUT_M[0]..=COVER_TAUT_M[1]).contains(&(arc[i] - arc[grasp]).abs()))
+            .all(|i| (xy(&line[i]) - drop).norm() > (xy(&line[i]) - g).norm())
+    };
+    let steps = (COVER_REACH_M / COVER_GRID_M).round() as i32;
+    let mut scored = Vec::new();
+    for grasp in (0..line.len()).filter(|&i| clear(&before, arc[i])) {
+        let g = xy(&line[grasp]);
+        let at = |u: i32, v: i32| g + Vector2::new(f64::from(u), f64::from(v)) * COVER_GRID_M;
+        for (u, v) in (-steps..=steps).flat_map(|u| (-steps..=steps).map(move |v| (u, v))) {
+            let drop = at(u, v);
+            if (drop - g).norm() > COVER_REACH_M || !in_workspace(&drop) || !taut(grasp, drop) || !knotted(grasp, drop)
+            {
+                continue;
+            }
+            let steady = (-2..=2)
+                .flat_map(|du| (-2..=2).map(move |dv| (du, dv)))
+                .filter(|&(du, dv)| (du, dv) != (0, 0) && knotted(grasp, at(u + du, v + dv)))
+                .count();
+            scored.push((steady, (drop - g).norm(), grasp, drop));
+        }
+    }
+    scored.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.total_cmp(&b.1)));
+    scored
+        .into_iter()
+        .take(COVER_CARRIES)
+        .map(|(_, _, grasp, drop)| {
+            let along = (drop - xy(&line[grasp])).try_normalize(1e-12).unwrap_or_else(Vector2::x);
+            carry_of(line, grasp, vec![drop + along * COVER_BEYOND_M])
+        })
+        .collect()
+}
+
+/// The rope `line` after its point `grasp` is lifted, carried to `drop` and laid down,
+/// as a taut string dragged at one point: on each side the rope follows the carried point
+/// up to the first point whose arc length from the grasp covers its distance from
+/// `drop` (the rope beyond it stays), lying straight from `drop` to there and on top of
+/// everything it crosses. A side with no such point is dragged whole, straight behind.
+fn laid_over(line: &[Point3<f64>], arc: &[f64], grasp: usize, drop: Vector2<f64>) -> Vec<Point3<f64>> {
+    let top = line.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max) + 0.02;
+    let mut laid = line.to_vec();
+    let last = line.len() - 1;
+    let sides: [Vec<usize>; 2] = [(0..grasp).rev().collect(), (grasp + 1..=last).collect()];
+    laid[grasp] = Point3::new(drop.x, drop.y, top);
+    for side in sides {
+        let reach = |i: usize| (arc[i] - arc[grasp]).abs();
+        let anchor = side.iter().position(|&i| reach(i) >= (xy(&line[i]) - drop).norm());
+        let (dragged, towards) = match anchor {
+            Some(k) => (&side[..k], xy(&line[side[k]])),
+            None => (&side[..], xy(&line[*side.last().unwrap_or(&grasp)])),
+        };
+        let span = match anchor {
+            Some(k) => reach(side[k]),
+            None => side.last().map_or(1.0, |&i| reach(i)),
+        }
+        .max(1e-9);
+        let direction = (towards - drop).try_normalize(1e-12).unwrap_or_else(Vector2::x);
+        let length = if anchor.is_some() { (towards - drop).norm() } else { span };
+        for &i in dragged {
+            let p = drop + direction * (length * reach(i) / span);
+            laid[i] = Point3::new(p.x, p.y, top);
+        }
+    }
+    laid
+}
+
 fn carry_of(line: &[Point3<f64>], grasp_index: usize, path: Vec<Vector2<f64>>) -> Carry {
     let grasp = line[grasp_index];
     let t = tangent(line, grasp_index);
@@ -252,4 +392,100 @@ pub fn perform(
     move_tool_line(sim, arm, retreat, line)?;
     home(sim, arm, &MotionParams::default())?;
     Ok(held)
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::scene::rope::{layout, overhand_knot};
+    use crate::sim::RopeSpec;
+
+    fn straight() -> Vec<Point3<f64>> {
+        (0..=40).map(|i| Point3::new(0.5 + 0.025 * f64::from(i), 0.0, 0.7)).collect()
+    }
+
+    #[test]
+    fn a_rope_pulled_sideways_at_its_middle_is_dragged_whole_into_a_v() {
+        let line = straight();
+        let arc = arc_lengths(&line);
+        let drop = Vector2::new(1.0, 0.1);
+        let laid = laid_over(&line, &arc, 20, drop);
+        assert!((xy(&laid[20]) - drop).norm() < 1e-12);
+        // Each side lies straight from the carried point towards its old end, at its arc
+        // length: the rope keeps its length, and both ends are pulled in.
+        for w in laid.windows(2) {
+            assert!(((w[1] - w[0]).norm() - 0.025).abs() < 1e-9, "a link of {}", (w[1] - w[0]).norm());
+        }
+        for end in [0, 40] {
+            let towards = (xy(&line[end]) - drop).normalize();
+            assert!((xy(&laid[end]) - (drop + towards * 0.5)).norm() < 1e-9, "end {end}: {:?}", laid[end]);
+        }
+        assert!(laid.iter().all(|p| p.z > 0.7 + 0.019));
+    }
+
+    #[test]
+    fn a_rope_pulled_along_itself_stays_where_it_is_slack() {
+        let line = straight();
+        let arc = arc_lengths(&line);
+        // Pulled 4 cm towards its last end: the rope ahead is slack and stays, the rope
+        // behind follows by 4 cm.
+        let laid = laid_over(&line, &arc, 20, Vector2::new(1.04, 0.0));
+        for i in 21..=40 {
+            assert!((laid[i] - line[i]).norm() < 1e-12, "point {i} moved");
+        }
+        for i in 0..20 {
+            assert!((laid[i].x - (line[i].x + 0.04)).abs() < 1e-9, "point {i}: {}", laid[i].x);
+        }
+    }
+
+    #[test]
+    fn step_three_carries_lay_the_lobe_over_the_free_end_and_knot_the_rope() {
+        let (spec, table) = (RopeSpec::default(), Table::default());
+        let mut planned = 0;
+        for seed in 0..20 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let line = layout(RopeStep::ReadyToPull, &spec, &table, &mut rng).unwrap();
+            let carries = plan(RopeStep::ReadyToPull, &line);
+            planned += usize::from(!carries.is_empty());
+            let arc = arc_lengths(&line);
+            let before = crossing_configuration(&line);
+            for c in &carries {
+                let [place] = c.path[..] else { panic!("seed {seed}: a path of {} points", c.path.len()) };
+                // Grasped on the lobe's strand, between the two under-passes, clear of them.
+                let at = arc[c.grasp_index];
+                assert!(
+                    before
+                        .crossings
+                        .iter()
+                        .all(|x| (x.over_s_m - at).abs() > COVER_CLEAR_M && (x.under_s_m - at).abs() > COVER_CLEAR_M)
+                );
+                let carried = (place - xy(&c.grasp)).norm();
+                assert!(
+                    carried > COVER_BEYOND_M && carried <= COVER_REACH_M + COVER_BEYOND_M,
+                    "seed {seed}: {carried}"
+                );
+                // Laid as predicted, the rope is an overhand knot.
+                let along = (place - xy(&c.grasp)).normalize();
+                let laid = laid_over(&line, &arc, c.grasp_index, place - along * COVER_BEYOND_M);
+                assert!(crossing_configuration(&laid).matches(&overhand()), "seed {seed}");
+                assert_eq!(knot_determinant(&laid), 3, "seed {seed}");
+            }
+        }
+        // Most of the others have no carry whose new crossing lies clear of the end and of
+        // the crossing next to it: 7 of these 20 have one.
+        assert!(planned >= 6, "only {planned} of 20 ropes have a step-3 carry");
+        // Nothing to do on a rope that is already knotted, or on the start of another step.
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        assert!(plan(RopeStep::ReadyToPull, &overhand_knot(&spec, &table, &mut rng).unwrap()).is_empty());
+        assert!(plan(RopeStep::ReadyToPull, &layout(RopeStep::Loop, &spec, &table, &mut rng).unwrap()).is_empty());
+    }
+
+    #[test]
+    fn step_three_lifts_lower_than_the_other_steps() {
+        assert!(CarryHeights::of(RopeStep::ReadyToPull).lift_m < CarryHeights::of(RopeStep::Loop).lift_m);
+        assert_eq!(CarryHeights::of(RopeStep::NoCrossing), CarryHeights::default());
+    }
 }

@@ -152,7 +152,7 @@ fn the_same_seed_gives_the_same_scene_after_a_reset() {
 }
 
 #[test]
-fn scripted_carries_make_a_loop_and_lay_the_end_over_it() {
+fn scripted_carries_make_a_loop_lay_the_end_over_it_and_knot_the_rope() {
     use lfd_robot::motion::LineParams;
     use lfd_robot::scene::rope::RopeStep;
     use lfd_robot::scene::{Task, generate};
@@ -160,10 +160,16 @@ fn scripted_carries_make_a_loop_and_lay_the_end_over_it() {
 
     let mut sim = world();
     let table = WorldConfig::default().table;
-    let (heights, line) = (CarryHeights::default(), LineParams::default());
-    for step in [RopeStep::NoCrossing, RopeStep::Loop] {
-        let (mut performed, mut succeeded) = (0, 0);
-        for seed in 1000..1008 {
+    let line = LineParams::default();
+    // Steps 1 and 2 get 8 scenes each and must be right in 4 of 5 performed carries;
+    // step 3, whose strand has to land on a tail of a few centimetres, gets 16 and must be
+    // right in 1 of 4.
+    for (step, scenes, (right, of)) in
+        [(RopeStep::NoCrossing, 8, (4, 5)), (RopeStep::Loop, 8, (4, 5)), (RopeStep::ReadyToPull, 16, (1, 4))]
+    {
+        let heights = CarryHeights::of(step);
+        let (mut performed, mut succeeded) = (0_usize, 0_usize);
+        for seed in 1000..1000 + scenes {
             sim.reset().unwrap();
             generate(&mut sim, Task::Rope, &step.number().to_string(), seed, &table).unwrap();
             let rope = sim.rope_centre_line().unwrap().unwrap();
@@ -181,7 +187,11 @@ fn scripted_carries_make_a_loop_and_lay_the_end_over_it() {
             eprintln!("step {} seed {seed}: `{}` (goal `{}`)", step.number(), outcome.pattern, outcome.goal);
         }
         eprintln!("step {}: {succeeded} of {performed} carries succeeded", step.number());
-        assert!(performed >= 4, "step {}: only {performed} of 8 scenes had a carry in reach", step.number());
-        assert!(succeeded * 5 >= performed * 4, "step {}: {succeeded} of {performed} carries succeeded", step.number());
+        assert!(performed >= 4, "step {}: only {performed} of {scenes} scenes had a carry in reach", step.number());
+        assert!(
+            succeeded * of >= performed * right,
+            "step {}: {succeeded} of {performed} carries succeeded",
+            step.number()
+        );
     }
 }

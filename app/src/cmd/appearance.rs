@@ -223,6 +223,7 @@ fn train(args: &TrainArgs) -> Result<()> {
     let ((train_x, train_y), (valid_x, valid_y)) = split(&data)?;
     let (mean, std) = lfd_appearance::cnn::channel_stats(&train_x);
     let mut model = PatchNet::new(data.manifest.classes.clone(), mean, std, args.seed);
+    crate::heap::keep_freed_memory();
     let params = TrainParams {
         epochs: args.epochs,
         batch: args.batch,

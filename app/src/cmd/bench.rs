@@ -30,6 +30,8 @@ pub enum What {
     Appearance(super::bench_appearance::AppearanceArgs),
     /// Transfer: success over generated scenes with and without the prior.
     Transfer(super::bench_transfer::TransferArgs),
+    /// Knot: the three steps chained from straight ropes.
+    Knot(super::bench_transfer::KnotArgs),
     /// Terminal recorder: redraw rate while the simulator runs, key press to arm motion.
     Record(super::bench_record::RecordArgs),
 }
@@ -59,6 +61,7 @@ pub fn run(args: &Args) -> Result<()> {
         What::Demos(a) => super::bench_demos::run(a),
         What::Appearance(a) => super::bench_appearance::run(a),
         What::Transfer(a) => super::bench_transfer::run(a),
+        What::Knot(a) => super::bench_transfer::knot(a),
         What::Record(a) => super::bench_record::run(a),
     }
 }

@@ -1,7 +1,8 @@
 //! `lfd bench transfer`: transfer success over generated test scenes, with and without
 //! the appearance prior, side by side on the same scenes, and the time selection takes.
+//! `lfd bench knot`: the three steps chained from straight ropes.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use lfd_appearance::cnn::PatchNet;
@@ -12,7 +13,8 @@ use lfd_robot::sim::WorldConfig;
 use lfd_robot::sim::pybullet::PyBullet;
 
 use super::demos::library_root;
-use super::synthesize::{ROPE_MODEL, SCRIPTED_STEPS};
+use super::synthesize::ROPE_MODEL;
+use crate::pipeline::chain::tie;
 use crate::pipeline::config::TransferConfig;
 use crate::pipeline::transfer::{TestScene, transfer};
 use crate::pipeline::viz::{Sink, Viz};
@@ -26,7 +28,7 @@ pub struct TransferArgs {
     /// Test scenes per step.
     #[arg(long, default_value_t = 10)]
     pub scenes: u64,
-    /// Only this step (1 or 2); both when absent.
+    /// Only this step (1, 2 or 3); every step when absent.
     #[arg(long)]
     pub step: Option<u32>,
     /// Seed of the first test scene (library scenes start at 100000).
@@ -35,6 +37,36 @@ pub struct TransferArgs {
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Arguments of `lfd bench knot`.
+#[derive(Debug, clap::Args)]
+pub struct KnotArgs {
+    /// The demo library, with demos of all three steps.
+    #[arg(long)]
+    pub library: Option<PathBuf>,
+    /// Straight ropes to knot.
+    #[arg(long, default_value_t = 20)]
+    pub trials: u64,
+    /// Seed of the first rope (library scenes start at 100000).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Select without the appearance prior.
+    #[arg(long)]
+    pub no_prior: bool,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// What both benchmarks run on: the library, the shipped rope model, the default
+/// settings, no viewer and a headless simulator.
+fn setup(library: Option<&Path>) -> Result<(Library, PatchNet, TransferConfig, Viz, PyBullet)> {
+    let library = Library::new(library_root(library));
+    let model = PatchNet::load(Path::new(ROPE_MODEL))?;
+    let viz = Viz::open(&Sink::Off)?;
+    let sim = PyBullet::new(Pr2::builtin()?, WorldConfig::default()).context("starting the simulator")?;
+    Ok((library, model, TransferConfig::default(), viz, sim))
 }
 
 /// Transfers of one step with or without the prior.
@@ -53,14 +85,10 @@ struct Row {
 /// # Errors
 /// A missing library, model or simulator.
 pub fn run(args: &TransferArgs) -> Result<()> {
-    let library = Library::new(library_root(args.library.as_deref()));
-    let model = PatchNet::load(std::path::Path::new(ROPE_MODEL))?;
-    let config = TransferConfig::default();
-    let viz = Viz::open(&Sink::Off)?;
-    let mut sim = PyBullet::new(Pr2::builtin()?, WorldConfig::default()).context("starting the simulator")?;
+    let (library, model, config, viz, mut sim) = setup(args.library.as_deref())?;
     let steps = match args.step {
         Some(n) => vec![RopeStep::from_number(n)?],
-        None => SCRIPTED_STEPS.to_vec(),
+        None => RopeStep::ALL.to_vec(),
     };
     let mut rows = Vec::new();
     for step in steps {
@@ -105,6 +133,42 @@ pub fn run(args: &TransferArgs) -> Result<()> {
                 r.selection_median_s.map_or_else(|| "-".into(), |s| format!("{s:.3} s"))
             );
         }
+    }
+    Ok(())
+}
+
+/// Runs `lfd bench knot`.
+///
+/// # Errors
+/// A missing library, model or simulator.
+pub fn knot(args: &KnotArgs) -> Result<()> {
+    let (library, model, config, viz, mut sim) = setup(args.library.as_deref())?;
+    let mut trials = Vec::new();
+    for seed in args.seed..args.seed + args.trials {
+        let trial = tie(&mut sim, seed, &library, &model, &config, args.no_prior, &viz)?;
+        let steps: Vec<String> = trial
+            .steps
+            .iter()
+            .map(|r| {
+                format!("step {} `{}` {}", r.step, r.outcome.pattern, if r.outcome.success { "right" } else { "wrong" })
+            })
+            .collect();
+        let refused = trial.refused.as_deref().map_or_else(String::new, |why| format!("; refused: {why}"));
+        eprintln!("rope {seed}: {}{refused}{}", steps.join(", "), if trial.knotted { ": KNOTTED" } else { "" });
+        trials.push(trial);
+    }
+    let right = |step: usize| trials.iter().filter(|t| t.steps.get(step).is_some_and(|r| r.outcome.success)).count();
+    let knotted = trials.iter().filter(|t| t.knotted).count();
+    if args.json {
+        println!("{}", serde_json::json!({ "prior": !args.no_prior, "knotted": knotted, "trials": trials }));
+    } else {
+        println!(
+            "overhand knots tied from {} straight ropes{}: {knotted}; steps right: 1 in {}, 1-2 in {}",
+            trials.len(),
+            if args.no_prior { " without the prior" } else { "" },
+            right(0),
+            right(1)
+        );
     }
     Ok(())
 }

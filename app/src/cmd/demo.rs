@@ -30,7 +30,8 @@ pub struct Args {
     /// Demos per step in a new library.
     #[arg(long, default_value_t = 4)]
     pub demos: usize,
-    /// The step of the test scene (1: make a loop, 2: lay the end over the loop).
+    /// The step of the test scene (1: make a loop, 2: lay the end over the loop, 3: lay the
+    /// last lobe over the end, which ties the knot).
     #[arg(long, default_value_t = 2)]
     pub step: u32,
     /// Seed of the test scene (library scenes use seeds from 100000).

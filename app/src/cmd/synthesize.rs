@@ -23,7 +23,7 @@ pub struct Args {
     /// The task (only `rope-overhand` has a scripted demonstrator).
     #[arg(long, default_value = ROPE_TASK)]
     pub task: String,
-    /// The step to demonstrate (1 or 2); all that can be scripted when absent.
+    /// The step to demonstrate (1, 2 or 3); all three when absent.
     #[arg(long)]
     pub step: Option<u32>,
     /// Demos to keep per step.
@@ -40,29 +40,18 @@ pub struct Args {
     pub model: PathBuf,
 }
 
-/// The steps a scripted demonstrator exists for.
-pub const SCRIPTED_STEPS: [RopeStep; 2] = [RopeStep::NoCrossing, RopeStep::Loop];
-
 /// Runs `lfd demos synthesize`; returns the demos kept per step.
 ///
 /// # Errors
-/// Another task, a step without a demonstrator, a missing model or simulator, and
+/// Another task, a step that does not exist, a missing model or simulator, and
 /// library errors.
 pub fn run(library: &Library, args: &Args) -> Result<Vec<(RopeStep, usize)>> {
     if args.task != ROPE_TASK {
         bail!("--task {}: only `{ROPE_TASK}` has a scripted demonstrator", args.task);
     }
     let steps = match args.step {
-        None => SCRIPTED_STEPS.to_vec(),
-        Some(n) => {
-            let step = RopeStep::from_number(n)?;
-            if !SCRIPTED_STEPS.contains(&step) {
-                bail!(
-                    "--step {n}: no scripted demonstrator (its end passes under a strand, which a carry cannot do); steps 1 and 2 have one"
-                );
-            }
-            vec![step]
-        }
+        None => RopeStep::ALL.to_vec(),
+        Some(n) => vec![RopeStep::from_number(n)?],
     };
     let model = PatchNet::load(&args.model)?;
     let config = WorldConfig::default();

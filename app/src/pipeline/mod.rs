@@ -2,6 +2,7 @@
 //! record demonstrations (scripted or teleoperated), select the demo that fits a new
 //! scene, warp its trajectory and execute it, and show it all in Rerun.
 
+pub mod chain;
 pub mod config;
 pub mod execute;
 pub mod observe;

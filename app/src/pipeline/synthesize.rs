@@ -57,7 +57,7 @@ pub fn demonstrate(
         Err(e) => return Err(e.into()),
     };
     let line = sim.rope_centre_line()?.context("the scene has no rope")?;
-    let heights = CarryHeights::default();
+    let heights = CarryHeights::of(step);
     let line_params = LineParams::default();
     let Some(carry) =
         plan(step, &line).into_iter().find(|c| reachable_yaw(sim, c, table, &heights, &line_params.ik).is_some())

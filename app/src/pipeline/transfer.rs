@@ -245,8 +245,27 @@ pub fn transfer(
 ) -> Result<Report> {
     let start = Instant::now();
     let seen = prepare(sim, scene, model)?;
+    let mut report = transfer_seen(sim, &seen, library, config, no_prior, viz)?;
+    report.seconds = start.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+/// Performs one transfer in `sim` onto the world as `seen` (the step it starts and the
+/// labelled cloud): selection, planning, execution, and the judged outcome.
+///
+/// # Errors
+/// As [`transfer`].
+pub fn transfer_seen(
+    sim: &mut impl Simulator,
+    seen: &Seen,
+    library: &Library,
+    config: &TransferConfig,
+    no_prior: bool,
+    viz: &Viz,
+) -> Result<Report> {
+    let start = Instant::now();
     viz.scene(&seen.labelled);
-    let chosen = choose(sim, &seen, library, config, no_prior, &|_| {})?;
+    let chosen = choose(sim, seen, library, config, no_prior, &|_| {})?;
     viz.ranking(&chosen.selection.ranking);
     viz.demo_cloud(chosen.demo(), &chosen.registration.forward);
     viz.trajectories(&chosen.planned);

@@ -82,7 +82,9 @@ impl RopeStep {
         match self {
             RopeStep::NoCrossing => None,
             RopeStep::Loop => Some((start, rng.random_range(7.0..7.8))),
-            RopeStep::ReadyToPull => Some((start, rng.random_range(8.15..8.35))),
+            // The free end 0.2-0.35 past the crossing at 8.10: a tail of about 5 cm beyond
+            // it inside the last lobe, room for the lobe's strand to be laid across.
+            RopeStep::ReadyToPull => Some((start, rng.random_range(8.3..8.45))),
         }
     }
 }
