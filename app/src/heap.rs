@@ -1,7 +1,7 @@
 //! The C heap's settings for training.
 //!
 //! libtorch allocates and frees every batch's activations, gradients and convolution
-//! buffers (several MB each, some above 32 MB) through `malloc`. glibc serves blocks that
+//! buffers (several MB each) through `malloc`. glibc serves blocks that
 //! large with `mmap` and gives them back with `munmap`, so the kernel clears their pages
 //! again on every batch: training the towel model on a 2-core machine spent 15 % of its
 //! wall time there, all of it system time. Kept in the heap, the freed blocks are reused as

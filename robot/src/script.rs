@@ -233,6 +233,8 @@ fn cover_carries(line: &[Point3<f64>]) -> Vec<Carry> {
     };
     let original = crossing_configuration(line);
     let before = passes(&original);
+    // A crossing of the predicted rope that was there before (its strands shift by
+    // millimetres where the dragged part ends).
     let is_original = |c: &Crossing| {
         original
             .crossings
@@ -454,7 +456,7 @@ mod tests {
             let before = crossing_configuration(&line);
             for c in &carries {
                 let [place] = c.path[..] else { panic!("seed {seed}: a path of {} points", c.path.len()) };
-                // Grasped on the lobe's strand, between the two under-passes, clear of them.
+                // Grasped clear of every crossing, carried no farther than the grid reaches.
                 let at = arc[c.grasp_index];
                 assert!(
                     before
