@@ -266,15 +266,17 @@ fn cover_carries(line: &[Point3<f64>]) -> Vec<Carry> {
     for grasp in (0..line.len()).filter(|&i| clear(&before, arc[i])) {
         let g = xy(&line[grasp]);
         let at = |u: i32, v: i32| g + Vector2::new(f64::from(u), f64::from(v)) * COVER_GRID_M;
+        // Each grid point is predicted once, whether as a drop point or a neighbour.
+        let mut predicted = std::collections::HashMap::new();
+        let mut knot_at = |u: i32, v: i32| *predicted.entry((u, v)).or_insert_with(|| knotted(grasp, at(u, v)));
         for (u, v) in (-steps..=steps).flat_map(|u| (-steps..=steps).map(move |v| (u, v))) {
             let drop = at(u, v);
-            if (drop - g).norm() > COVER_REACH_M || !in_workspace(&drop) || !taut(grasp, drop) || !knotted(grasp, drop)
-            {
+            if (drop - g).norm() > COVER_REACH_M || !in_workspace(&drop) || !taut(grasp, drop) || !knot_at(u, v) {
                 continue;
             }
             let steady = (-2..=2)
                 .flat_map(|du| (-2..=2).map(move |dv| (du, dv)))
-                .filter(|&(du, dv)| (du, dv) != (0, 0) && knotted(grasp, at(u + du, v + dv)))
+                .filter(|&(du, dv)| (du, dv) != (0, 0) && knot_at(u + du, v + dv))
                 .count();
             scored.push((steady, (drop - g).norm(), grasp, drop));
         }
@@ -303,20 +305,17 @@ fn laid_over(line: &[Point3<f64>], arc: &[f64], grasp: usize, drop: Vector2<f64>
     laid[grasp] = Point3::new(drop.x, drop.y, top);
     for side in sides {
         let reach = |i: usize| (arc[i] - arc[grasp]).abs();
-        let anchor = side.iter().position(|&i| reach(i) >= (xy(&line[i]) - drop).norm());
-        let (dragged, towards) = match anchor {
-            Some(k) => (&side[..k], xy(&line[side[k]])),
-            None => (&side[..], xy(&line[*side.last().unwrap_or(&grasp)])),
+        let Some(&end) = side.last() else { continue };
+        // The dragged points, the point they lie towards, the arc they span, and the
+        // length they are laid along.
+        let (dragged, towards, span, length) = match side.iter().position(|&i| reach(i) >= (xy(&line[i]) - drop).norm())
+        {
+            Some(k) => (&side[..k], xy(&line[side[k]]), reach(side[k]), (xy(&line[side[k]]) - drop).norm()),
+            None => (&side[..], xy(&line[end]), reach(end), reach(end)),
         };
-        let span = match anchor {
-            Some(k) => reach(side[k]),
-            None => side.last().map_or(1.0, |&i| reach(i)),
-        }
-        .max(1e-9);
         let direction = (towards - drop).try_normalize(1e-12).unwrap_or_else(Vector2::x);
-        let length = if anchor.is_some() { (towards - drop).norm() } else { span };
         for &i in dragged {
-            let p = drop + direction * (length * reach(i) / span);
+            let p = drop + direction * (length * reach(i) / span.max(1e-9));
             laid[i] = Point3::new(p.x, p.y, top);
         }
     }

@@ -3,13 +3,10 @@
 //! (fold, wrinkle), and what the camera sees beyond it (the table or another part of the
 //! towel).
 
-use serde::{Deserialize, Serialize};
-
 use crate::AppearanceError;
 
 /// The towel's classes, in the order of the CNN's outputs (the paper's order).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TowelClass {
     /// A corner with the table beyond it.
     CornerAgainstBackground = 0,
