@@ -6,7 +6,7 @@ use crate::kernel::{Columns, Point};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, ColMut, ColRef, Mat, MatRef, Par};
 
-use crate::real::{Real, sum};
+use crate::real::{Real, combine, sum};
 
 /// The outlier model of the normalisation (the padding of the N×M matrix).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,7 +66,8 @@ impl<T: Real> Sinkhorn<T> {
         }
         let r = &mut self.row_scale;
         let c = &mut self.col_scale;
-        // P (N×M row-major) is P^T column-major: both passes are matrix-vector products.
+        // P (N×M row-major) is P^T column-major: `r^T P` sums its columns, `P c` is a
+        // matrix-vector product with its transpose.
         let pt = MatRef::from_column_major_slice(prob, m, n);
         for _ in 0..iterations {
             // One iteration is homogeneous in r (r -> s r gives c -> c / s and the same
@@ -83,14 +84,7 @@ impl<T: Real> Sinkhorn<T> {
             let (c_in, c_out) = c.split_at_mut(m);
             let (r_in, r_out) = r.split_at_mut(n);
             let r_out = r_out[0];
-            matmul(
-                ColMut::from_slice_mut(c_in).as_mat_mut(),
-                Accum::Replace,
-                pt,
-                ColRef::from_slice(r_in).as_mat(),
-                T::ONE,
-                Par::Seq,
-            );
+            combine(prob, r_in, c_in);
             for cj in c_in.iter_mut() {
                 *cj = T::ONE / (*cj + r_out * p);
             }
@@ -152,19 +146,19 @@ pub(crate) fn fill_bidirectional<T: Real>(
 ) {
     let m = y.len();
     let scale = T::from_f64(-0.5 / radius);
+    // Each row is computed over the padded columns, then copied (times the prior).
+    let mut padded = vec![T::ZERO; y.x.len()];
     for (i, row) in prob.chunks_exact_mut(m).enumerate() {
         let (a0, a1, a2) = (x_warped.x[i], x_warped.y[i], x_warped.z[i]);
         let (b0, b1, b2) = (x.x[i], x.y[i], x.z[i]);
         let cols = y.x.iter().zip(&y.y).zip(&y.z);
         let cols_w = y_warped.x.iter().zip(&y_warped.y).zip(&y_warped.z);
-        for ((out, ((&y0, &y1), &y2)), ((&w0, &w1), &w2)) in row.iter_mut().zip(cols).zip(cols_w) {
+        for ((out, ((&y0, &y1), &y2)), ((&w0, &w1), &w2)) in padded.iter_mut().zip(cols).zip(cols_w) {
             let fwd = squared_norm(a0 - y0, a1 - y1, a2 - y2).sqrt();
             let inv = squared_norm(b0 - w0, b1 - w1, b2 - w2).sqrt();
             *out = ((fwd + inv) * scale).exp_nonpositive();
         }
-        if let Some(prior) = prior {
-            apply_prior(row, &prior[i * m..(i + 1) * m]);
-        }
+        finish_row(row, &padded, prior.map(|p| &p[i * m..(i + 1) * m]));
     }
 }
 
@@ -178,16 +172,15 @@ pub(crate) fn fill_forward<T: Real>(
 ) {
     let m = y.len();
     let scale = T::from_f64(-1.0 / radius);
+    let mut padded = vec![T::ZERO; y.x.len()];
     for (i, row) in prob.chunks_exact_mut(m).enumerate() {
         let (a0, a1, a2) = (x_warped.x[i], x_warped.y[i], x_warped.z[i]);
         let cols = y.x.iter().zip(&y.y).zip(&y.z);
-        for (out, ((&y0, &y1), &y2)) in row.iter_mut().zip(cols) {
+        for (out, ((&y0, &y1), &y2)) in padded.iter_mut().zip(cols) {
             let fwd = squared_norm(a0 - y0, a1 - y1, a2 - y2).sqrt();
             *out = (fwd * scale).exp_nonpositive();
         }
-        if let Some(prior) = prior {
-            apply_prior(row, &prior[i * m..(i + 1) * m]);
-        }
+        finish_row(row, &padded, prior.map(|p| &p[i * m..(i + 1) * m]));
     }
 }
 
@@ -196,10 +189,17 @@ fn squared_norm<T: Real>(d0: T, d1: T, d2: T) -> T {
     d0.mul_add(d0, d1.mul_add(d1, d2 * d2))
 }
 
-/// Paper eq. 7: `m_ij <- pi_ij m_ij` before normalisation.
-fn apply_prior<T: Real>(row: &mut [T], prior: &[T]) {
-    for (out, &pi) in row.iter_mut().zip(prior) {
-        *out *= pi;
+/// Copies the affinities of one row from the padded row they were computed in, with
+/// paper eq. 7 (`m_ij <- pi_ij m_ij` before normalisation) where a prior is given.
+fn finish_row<T: Real>(row: &mut [T], padded: &[T], prior: Option<&[T]>) {
+    let padded = &padded[..row.len()];
+    match prior {
+        Some(prior) => {
+            for ((out, &v), &pi) in row.iter_mut().zip(padded).zip(prior) {
+                *out = v * pi;
+            }
+        }
+        None => row.copy_from_slice(padded),
     }
 }
 
@@ -240,5 +240,44 @@ fn finish_targets<T: Real>(sums: &Mat<T>, points1: &Mat<T>, floor: f64, weights:
     for (i, (w, t)) in weights.iter_mut().zip(targets.iter_mut()).enumerate() {
         *w = sums[(i, 0)].to_f64() + floor * count;
         *t = [0, 1, 2].map(|k| (sums[(i, k + 1)].to_f64() + floor * total[k]) / *w);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::distance;
+
+    fn points(count: usize, stretch: f64) -> Vec<Point> {
+        (0..count).map(|i| [i as f64 * 0.1 * stretch, (i as f64 * stretch).sin(), 0.2]).collect()
+    }
+
+    #[test]
+    fn affinities_match_their_formula_for_any_row_length() {
+        let radius = 0.3;
+        // Row lengths below, at and past the padding of the columns.
+        for (n, m) in [(3, 1), (4, 7), (5, 32), (2, 33), (3, 70)] {
+            let (x, xw, y, yw) = (points(n, 1.0), points(n, 1.3), points(m, 0.7), points(m, 0.9));
+            let prior: Vec<f64> = (0..n * m).map(|k| 0.5 + (k % 3) as f64 * 0.2).collect();
+            let cols = |p: &[Point]| Columns::<f64>::from_points(p);
+            let mut both = vec![f64::NAN; n * m];
+            fill_bidirectional(&mut both, &cols(&x), &cols(&xw), &cols(&y), &cols(&yw), radius, Some(&prior));
+            let mut forward = vec![f64::NAN; n * m];
+            fill_forward(&mut forward, &cols(&xw), &cols(&y), radius, None);
+            for i in 0..n {
+                for j in 0..m {
+                    let k = i * m + j;
+                    let expected =
+                        (-(distance(&xw[i], &y[j]) + distance(&x[i], &yw[j])) / (2.0 * radius)).exp() * prior[k];
+                    assert!(
+                        (both[k] - expected).abs() <= 1e-14 * expected,
+                        "{n}x{m} ({i}, {j}): {} vs {expected}",
+                        both[k]
+                    );
+                    let expected = (-distance(&xw[i], &y[j]) / radius).exp();
+                    assert!((forward[k] - expected).abs() <= 1e-14 * expected, "{n}x{m} ({i}, {j}) one-way");
+                }
+            }
+        }
     }
 }

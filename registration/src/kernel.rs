@@ -30,32 +30,41 @@ pub fn kernel_matrix(x: &[Point]) -> faer::Mat<f64> {
 }
 
 /// Points as three coordinate columns (structure of arrays), the layout the N×M loops
-/// vectorise over.
+/// vectorise over. Each column is padded to a multiple of [`Columns::PADDING`] with
+/// copies of the last point, so that a loop over a whole column runs in full vector
+/// steps and never reaches the compiler's scalar remainder; [`Columns::len`] is the
+/// number of points.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Columns<T> {
     pub x: Vec<T>,
     pub y: Vec<T>,
     pub z: Vec<T>,
+    len: usize,
 }
 
 impl<T: Real> Columns<T> {
+    /// Four AVX2 registers of `f32`: the widest step the vectorised loops take.
+    pub const PADDING: usize = 32;
+
     pub fn from_points(points: &[Point]) -> Self {
-        let mut c = Self { x: Vec::new(), y: Vec::new(), z: Vec::new() };
+        let mut c = Self { x: Vec::new(), y: Vec::new(), z: Vec::new(), len: 0 };
         c.assign(points);
         c
     }
 
     pub fn assign(&mut self, points: &[Point]) {
-        self.x.clear();
-        self.y.clear();
-        self.z.clear();
-        self.x.extend(points.iter().map(|p| T::from_f64(p[0])));
-        self.y.extend(points.iter().map(|p| T::from_f64(p[1])));
-        self.z.extend(points.iter().map(|p| T::from_f64(p[2])));
+        let padded = points.len().div_ceil(Self::PADDING) * Self::PADDING;
+        let last = points.last().copied().unwrap_or_default();
+        for (k, column) in [&mut self.x, &mut self.y, &mut self.z].into_iter().enumerate() {
+            column.clear();
+            column.extend(points.iter().map(|p| T::from_f64(p[k])));
+            column.resize(padded, T::from_f64(last[k]));
+        }
+        self.len = points.len();
     }
 
     pub fn len(&self) -> usize {
-        self.x.len()
+        self.len
     }
 }
 

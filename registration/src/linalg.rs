@@ -38,11 +38,6 @@ pub fn matmul(dst: MatMut<'_, f64>, lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>, 
     faer::linalg::matmul::matmul(dst, accum, lhs, rhs, alpha, Par::Seq);
 }
 
-/// `dst = lhs * rhs` in `f32`.
-pub fn matmul32(dst: MatMut<'_, f32>, lhs: MatRef<'_, f32>, rhs: MatRef<'_, f32>) {
-    faer::linalg::matmul::matmul(dst, Accum::Replace, lhs, rhs, 1.0f32, Par::Seq);
-}
-
 /// The tridiagonal form `A = Q T Q^T` of a symmetric matrix (lower triangle read):
 /// `Q` explicit, and the diagonal and subdiagonal of `T`.
 pub fn tridiagonalize(a: MatRef<'_, f64>) -> (Mat<f64>, Vec<f64>, Vec<f64>) {
@@ -110,6 +105,31 @@ pub fn solve_tridiagonal(l: &[f64], inv_d: &[f64], b: &mut [f64]) {
     }
     for i in (0..n.saturating_sub(1)).rev() {
         b[i] -= l[i + 1] * b[i + 1];
+    }
+}
+
+/// [`solve_tridiagonal`] for three right-hand sides at once: the sweeps are chains of
+/// dependent multiply-adds, and three independent chains keep the FPU busy where one
+/// waits on each result. The scaling by `1 / D` is folded into the backward sweep.
+pub fn solve_tridiagonal3(l: &[f64], inv_d: &[f64], b: &mut [Vec<f64>; 3]) {
+    let n = inv_d.len();
+    let [b0, b1, b2] = b;
+    let (b0, b1, b2, l) = (&mut b0[..n], &mut b1[..n], &mut b2[..n], &l[..n]);
+    if n == 0 {
+        return;
+    }
+    let mut prev = [b0[0], b1[0], b2[0]];
+    for i in 1..n {
+        prev = [b0[i] - l[i] * prev[0], b1[i] - l[i] * prev[1], b2[i] - l[i] * prev[2]];
+        (b0[i], b1[i], b2[i]) = (prev[0], prev[1], prev[2]);
+    }
+    let last = n - 1;
+    let mut next = [b0[last] * inv_d[last], b1[last] * inv_d[last], b2[last] * inv_d[last]];
+    (b0[last], b1[last], b2[last]) = (next[0], next[1], next[2]);
+    for i in (0..last).rev() {
+        let (li, si) = (l[i + 1], inv_d[i]);
+        next = [b0[i] * si - li * next[0], b1[i] * si - li * next[1], b2[i] * si - li * next[2]];
+        (b0[i], b1[i], b2[i]) = (next[0], next[1], next[2]);
     }
 }
 
@@ -290,4 +310,41 @@ pub fn solve_small(a: &DMatrix<f64>, b: &DMatrix<f64>, rel_tol: f64) -> Option<D
         return None;
     }
     lu.solve(&b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn three_tridiagonal_solves_at_once_match_one_at_a_time() {
+        for n in [1, 2, 5, 40] {
+            let d: Vec<f64> = (0..n).map(|i| 3.0 + (i % 3) as f64).collect();
+            let e: Vec<f64> = (1..n).map(|i| 0.5 - (i % 2) as f64).collect();
+            let (l, inv_d) = ldlt_tridiagonal(&d, &e, 0.1).expect("positive definite");
+            let mut together: [Vec<f64>; 3] =
+                std::array::from_fn(|c| (0..n).map(|i| (i * (c + 2)) as f64 - 1.5).collect());
+            let mut apart = together.clone();
+            solve_tridiagonal3(&l, &inv_d, &mut together);
+            for (b, x) in apart.iter_mut().zip(&together) {
+                solve_tridiagonal(&l, &inv_d, b);
+                for (u, v) in b.iter().zip(x) {
+                    assert!((u - v).abs() < 1e-12 * u.abs().max(1.0), "n {n}: {u} vs {v}");
+                }
+            }
+            // And they solve (T + 0.1 I) x = b for the first right-hand side.
+            let b0: Vec<f64> = (0..n).map(|i| i as f64 * 2.0 - 1.5).collect();
+            let x = &together[0];
+            for i in 0..n {
+                let mut tx = (d[i] + 0.1) * x[i];
+                if i > 0 {
+                    tx += e[i - 1] * x[i - 1];
+                }
+                if i + 1 < n {
+                    tx += e[i] * x[i + 1];
+                }
+                assert!((tx - b0[i]).abs() < 1e-10, "n {n}, row {i}: {tx} vs {}", b0[i]);
+            }
+        }
+    }
 }

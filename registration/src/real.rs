@@ -145,8 +145,9 @@ pub fn exp_nonpositive_f32(x: f32) -> f32 {
     let x = x.max(-87.0);
     let k = (x * LOG2_E + ROUND) - ROUND;
     let r = x - k * LN2_HI - k * LN2_LO;
-    let mut p = 1.0 / 5_040.0;
-    for c in [1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
+    // Taylor polynomial of degree 6: the remainder, r^7 / 7! <= 1.2e-7, is f32 rounding.
+    let mut p = 1.0 / 720.0;
+    for c in [1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
         p = p.mul_add(r, c);
     }
     let biased = (k + 127.0 + 8_388_608.0).to_bits() & 0xff;
@@ -182,7 +183,96 @@ pub fn dot<T: Real>(a: &[T], b: &[T]) -> T {
         }
     }
     let tail: T = a[narrow..].iter().zip(&b[narrow..]).map(|(x, y)| *x * *y).sum();
-    acc.iter().flatten().copied().sum::<T>() + tail
+    reduce(&acc) + tail
+}
+
+/// The sum of the accumulators, added pairwise: lane by lane across the accumulators,
+/// then the lanes as a tree (8 -> 4 -> 2 -> 1), a few vector additions where a running
+/// sum over every element would be a chain of `LANES * ACCUMULATORS` dependent ones.
+#[inline]
+fn reduce<T: Real>(acc: &[[T; LANES]; ACCUMULATORS]) -> T {
+    const { assert!(LANES == 8 && ACCUMULATORS == 4, "the tree below is written out for 4 x 8") };
+    let v: [T; LANES] = std::array::from_fn(|l| (acc[0][l] + acc[1][l]) + (acc[2][l] + acc[3][l]));
+    let half: [T; 4] = std::array::from_fn(|l| v[l] + v[l + 4]);
+    (half[0] + half[2]) + (half[1] + half[3])
+}
+
+/// Rows per panel of a [`Panels`] matrix: two AVX2 registers of `f32`.
+const PANEL_ROWS: usize = 2 * LANES;
+
+/// A matrix stored for [`Panels::combine3`]: its rows in panels of `PANEL_ROWS`
+/// (the last one padded with zeros), each panel column by column, so that a product
+/// streams through memory in order.
+#[derive(Debug, Clone)]
+pub struct Panels<T> {
+    data: Vec<[T; PANEL_ROWS]>,
+    rows: usize,
+    cols: usize,
+}
+
+impl<T: Real> Panels<T> {
+    /// The `rows`×`cols` matrix with entries `entry(i, j)`.
+    pub fn from_fn(rows: usize, cols: usize, entry: impl Fn(usize, usize) -> T) -> Self {
+        let data = (0..rows.div_ceil(PANEL_ROWS))
+            .flat_map(|panel| (0..cols).map(move |j| (panel, j)))
+            .map(|(panel, j)| {
+                std::array::from_fn(|l| {
+                    let i = panel * PANEL_ROWS + l;
+                    if i < rows { entry(i, j) } else { T::ZERO }
+                })
+            })
+            .collect();
+        Self { data, rows, cols }
+    }
+
+    /// `out_d = A x_d` for three vectors `x_d`: the sums of one panel stay in registers
+    /// (six accumulators) while its columns stream past, and each output is written
+    /// once.
+    pub fn combine3(&self, x: [&[T]; 3], out: &mut [Vec<T>; 3]) {
+        let x = x.map(|v| &v[..self.cols]);
+        for o in out.iter_mut() {
+            o.clear();
+        }
+        for panel in self.data.chunks_exact(self.cols.max(1)) {
+            let mut acc = [[T::ZERO; PANEL_ROWS]; 3];
+            for (j, col) in panel.iter().enumerate() {
+                for (acc, x) in acc.iter_mut().zip(&x) {
+                    let c = x[j];
+                    for (s, &q) in acc.iter_mut().zip(col) {
+                        *s = q.mul_add(c, *s);
+                    }
+                }
+            }
+            for (o, acc) in out.iter_mut().zip(&acc) {
+                o.extend_from_slice(acc);
+            }
+        }
+        // Drops the padding (or, with no columns, makes the zero vector).
+        for o in out.iter_mut() {
+            o.resize(self.rows, T::ZERO);
+        }
+    }
+}
+
+/// `out = A x` for `A` column-major (`out.len()` rows, `x.len()` columns, packed):
+/// each pass over `out` adds four columns, so that it is loaded and stored a quarter as
+/// often as column by column.
+pub fn combine<T: Real>(a: &[T], x: &[T], out: &mut [T]) {
+    const BLOCK: usize = 4;
+    let rows = out.len();
+    let full = x.len() / BLOCK * BLOCK;
+    out.fill(T::ZERO);
+    for (block, c) in a[..rows * full].chunks_exact((rows * BLOCK).max(1)).zip(x.chunks_exact(BLOCK)) {
+        let (c0, c123) = block.split_at(rows);
+        let (c1, c23) = c123.split_at(rows);
+        let (c2, c3) = c23.split_at(rows);
+        for ((((o, &q0), &q1), &q2), &q3) in out.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3) {
+            *o = q3.mul_add(c[3], q2.mul_add(c[2], q1.mul_add(c[1], q0.mul_add(c[0], *o))));
+        }
+    }
+    for (col, &c) in a[rows * full..rows * x.len()].chunks_exact(rows.max(1)).zip(&x[full..]) {
+        axpy(c, col, out);
+    }
 }
 
 /// `y += alpha x`.
@@ -197,15 +287,17 @@ pub fn axpy<T: Real>(alpha: T, x: &[T], y: &mut [T]) {
 #[inline]
 #[must_use]
 pub fn sum<T: Real>(a: &[T]) -> T {
-    let mut acc = [T::ZERO; LANES * ACCUMULATORS];
+    let mut acc = [[T::ZERO; LANES]; ACCUMULATORS];
     let ca = a.chunks_exact(LANES * ACCUMULATORS);
     let tail: T = ca.remainder().iter().copied().sum();
     for xa in ca {
-        for l in 0..LANES * ACCUMULATORS {
-            acc[l] += xa[l];
+        for (k, acc) in acc.iter_mut().enumerate() {
+            for l in 0..LANES {
+                acc[l] += xa[k * LANES + l];
+            }
         }
     }
-    acc.into_iter().sum::<T>() + tail
+    reduce(&acc) + tail
 }
 
 #[cfg(test)]
@@ -229,6 +321,42 @@ mod tests {
         assert!((exp_nonpositive(0.0) - 1.0).abs() < f64::EPSILON);
         assert!(exp_nonpositive_f32(-100.0).abs() < f32::MIN_POSITIVE);
         assert!((exp_nonpositive_f32(0.0) - 1.0).abs() < f32::EPSILON);
+    }
+
+    /// A deterministic matrix with entries in [-1, 1].
+    fn entry(i: usize, j: usize) -> f64 {
+        ((i * 31 + j * 17) % 23) as f64 / 11.0 - 1.0
+    }
+
+    #[test]
+    fn panel_products_match_plain_products() {
+        for (rows, cols) in [(1, 1), (5, 3), (16, 16), (17, 9), (150, 146), (33, 0)] {
+            let a = Panels::from_fn(rows, cols, |i, j| entry(i, j) as f32);
+            let x: [Vec<f32>; 3] = std::array::from_fn(|d| (0..cols).map(|j| entry(j, d + 5) as f32).collect());
+            let mut out = [Vec::new(), Vec::new(), Vec::new()];
+            a.combine3([&x[0], &x[1], &x[2]], &mut out);
+            for (d, o) in out.iter().enumerate() {
+                assert_eq!(o.len(), rows);
+                for (i, &v) in o.iter().enumerate() {
+                    let plain: f64 = (0..cols).map(|j| entry(i, j) * f64::from(x[d][j])).sum();
+                    assert!((f64::from(v) - plain).abs() < 1e-4, "{rows}x{cols}, out {d}[{i}]: {v} vs {plain}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn column_combinations_match_plain_products() {
+        for (rows, cols) in [(1, 1), (7, 3), (8, 4), (150, 150), (3, 9)] {
+            let a: Vec<f64> = (0..cols).flat_map(|j| (0..rows).map(move |i| entry(i, j))).collect();
+            let x: Vec<f64> = (0..cols).map(|j| entry(j, 2)).collect();
+            let mut out = vec![f64::NAN; rows];
+            combine(&a, &x, &mut out);
+            for (i, &v) in out.iter().enumerate() {
+                let plain: f64 = (0..cols).map(|j| entry(i, j) * x[j]).sum();
+                assert!((v - plain).abs() < 1e-12, "{rows}x{cols}, row {i}: {v} vs {plain}");
+            }
+        }
     }
 
     #[test]

@@ -13,7 +13,7 @@ use crate::kernel::{Columns, Point};
 use crate::normalize::{UnitBox, to_metric};
 use crate::prior::{ClassProbabilities, Similarity, dissimilarity_matrix, prior_matrix};
 use crate::real::Real;
-use crate::screening::Screening;
+use crate::screening::{Screening, ScreeningWork};
 use crate::tps::Tps;
 
 /// Majorisation steps per annealing level of the screening pass: one step lags behind
@@ -444,19 +444,17 @@ impl Fitter for ExactFitter<'_> {
 }
 
 struct ScreeningFitter<'a> {
-    basis: &'a TpsBasis,
     levels: &'a Screening,
-    z: Option<Mat<f64>>,
-    blended: Mat<f64>,
+    work: ScreeningWork,
 }
 
 impl<'a> ScreeningFitter<'a> {
-    fn new(basis: &'a TpsBasis, levels: &'a Screening) -> Self {
-        Self { basis, levels, z: None, blended: Mat::zeros(basis.len(), 3) }
+    fn new(basis: &TpsBasis, levels: &'a Screening) -> Self {
+        Self { levels, work: ScreeningWork::new(basis.len()) }
     }
 
     fn bending(&self) -> f64 {
-        self.z.as_ref().map_or(0.0, |z| self.basis.bending(z))
+        self.levels.bending(&self.work)
     }
 }
 
@@ -471,12 +469,11 @@ impl Fitter for ScreeningFitter<'_> {
         for _ in 0..SCREENING_MM_STEPS {
             for (i, ((t, &w), f)) in targets.iter().zip(weights).zip(warped.iter()).enumerate() {
                 let w = w.min(1.0);
-                for k in 0..3 {
-                    self.blended[(i, k)] = w * t[k] + (1.0 - w) * f[k];
+                for (k, column) in self.work.targets.iter_mut().enumerate() {
+                    column[i] = w * t[k] + (1.0 - w) * f[k];
                 }
             }
-            let fit = self.levels.fit(self.basis, level, &self.blended, warped);
-            self.z = Some(fit.z);
+            self.levels.fit(level, &mut self.work, warped);
         }
         Ok(())
     }

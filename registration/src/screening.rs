@@ -16,17 +16,31 @@ use nalgebra::DMatrix;
 use crate::error::RegistrationError;
 use crate::fit::{Regularization, TpsBasis};
 use crate::kernel::Point;
-use crate::linalg::{ldlt_tridiagonal, matmul, matmul32, solve_small, solve_tridiagonal, tridiagonalize};
-use crate::real::{axpy, dot};
+use crate::linalg::{ldlt_tridiagonal, matmul, solve_small, solve_tridiagonal, solve_tridiagonal3, tridiagonalize};
+use crate::real::{Panels, dot};
 
 /// Precomputed factorisations of one point set for one annealing schedule.
+///
+/// With `Q_2` the columns of the affine QR that span the kernel's part (`a = Q_2 z`)
+/// and `K^22 = Q T Q^T`, a fit works in `y`-coordinates `Q^T z` throughout:
+/// `P = Q_2 Q` takes the targets there (`P^T t`) and brings the coefficients back
+/// (`a = P y`), and every other product has a side of the affine rank.
 #[derive(Debug, Clone)]
 pub struct Screening {
     levels: Vec<Level>,
-    /// `Q` of the tridiagonal form `K^22 = Q T Q^T`, in `f32`: the screening pass
-    /// streams it twice per fit, and half the bytes is what counts once a library of
-    /// them no longer fits in cache.
-    q: Mat<f32>,
+    /// `P = Q_2 Q` (N×M) and `P^T`, in `f32`: the screening pass streams each once
+    /// per fit, and half the bytes is what counts once a library of them no longer
+    /// fits in cache. Both products run as sums of columns (multiply-adds, no
+    /// reductions), so each has its own layout.
+    p: Panels<f32>,
+    pt: Panels<f32>,
+    /// `Q_1` (N×r): `t^_1 = Q_1^T t`.
+    q1: Mat<f64>,
+    /// `(K^12 Q)^T` (M×r): `K^12 z0 = (K^12 Q) y`.
+    k12_q: Mat<f64>,
+    /// Diagonal and subdiagonal of `T`, for the bending cost `u^T T u`.
+    diag: Vec<f64>,
+    offdiag: Vec<f64>,
     /// The penalty on the linear part the levels were built for.
     rot: [f64; 3],
 }
@@ -38,17 +52,40 @@ struct Level {
     l: Vec<f64>,
     /// ... and `1 / D`.
     inv_d: Vec<f64>,
-    /// `(K^22 + lambda I)^-1 G^_2`.
-    f: Mat<f64>,
-    /// Inverse of the dense system in `[d; nu]`.
-    small_inv: DMatrix<f64>,
+    /// `(T + lambda I)^-1 Q^T G^_2` (M×r): `Q^T z = y + W nu`.
+    w: Mat<f64>,
+    /// `G - lambda P W` (N×r): `f(x_i) = t_i - lambda (P y)_i + (H nu)_i`.
+    h: Mat<f64>,
+    /// The rows of the dense system's inverse that give `nu` (r×(r+4)).
+    nu_rows: DMatrix<f64>,
 }
 
-/// The unknowns of one fit.
-#[derive(Debug, Clone)]
-pub(crate) struct ScreenedFit {
-    /// `z` with `a = Q_2 z`.
-    pub z: Mat<f64>,
+/// The buffers of one side's screening fits, and the unknowns of its last fit.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct ScreeningWork {
+    /// The targets of the next fit, one column per axis.
+    pub targets: [Vec<f64>; 3],
+    targets32: [Vec<f32>; 3],
+    /// `y = (T + lambda I)^-1 P^T t`.
+    y: [Vec<f64>; 3],
+    y32: [Vec<f32>; 3],
+    /// `P y`.
+    py: [Vec<f32>; 3],
+    /// `nu` by row (affine index) and axis.
+    nu: [[f64; 3]; 4],
+    /// The level of the last fit, `None` before the first.
+    level: Option<usize>,
+}
+
+impl ScreeningWork {
+    /// Buffers for a basis of `n` points.
+    pub fn new(n: usize) -> Self {
+        let mut work = Self::default();
+        for t in &mut work.targets {
+            t.resize(n, 0.0);
+        }
+        work
+    }
 }
 
 impl Screening {
@@ -57,12 +94,24 @@ impl Screening {
     /// # Errors
     /// [`RegistrationError::Undetermined`] when the side conditions cannot be solved.
     pub fn new(basis: &TpsBasis, bends: &[f64], rot: [f64; 3]) -> Result<Self, RegistrationError> {
+        let n = basis.len();
         let r = basis.affine_rank();
-        let m = basis.len() - r;
+        let m = n - r;
         let (q, diag, offdiag) = tridiagonalize(basis.k_hat().submatrix(r, r, m, m));
-        // W = Q^T G^_2, shared by every level's F = Q (T + lambda)^-1 W.
-        let mut w = Mat::<f64>::zeros(m, r);
-        matmul(w.as_mut(), q.transpose(), basis.g_hat().submatrix(r, 0, m, r), 1.0, false);
+        // P = Q_2 Q and Q_1, by applying the affine QR's reflectors to [0; Q] and [I; 0].
+        let mut p = Mat::<f64>::zeros(n, m);
+        p.submatrix_mut(r, 0, m, m).copy_from(&q);
+        basis.q().apply_q(&mut p);
+        let mut q1 = Mat::<f64>::zeros(n, r);
+        for i in 0..r {
+            q1[(i, i)] = 1.0;
+        }
+        basis.q().apply_q(&mut q1);
+        let mut k12_q = Mat::<f64>::zeros(m, r);
+        matmul(k12_q.as_mut(), q.transpose(), basis.k_hat().submatrix(r, 0, m, r), 1.0, false);
+        // Q^T G^_2, shared by every level's W = (T + lambda)^-1 Q^T G^_2.
+        let mut qt_g = Mat::<f64>::zeros(m, r);
+        matmul(qt_g.as_mut(), q.transpose(), basis.g_hat().submatrix(r, 0, m, r), 1.0, false);
         let levels = bends
             .iter()
             .map(|&bend| {
@@ -73,25 +122,25 @@ impl Screening {
                         value: bend,
                         expected: "a value for which the regularised kernel is positive definite",
                     })?;
-                let mut tw = w.clone();
+                let mut w = qt_g.clone();
                 for j in 0..r {
-                    solve_tridiagonal(&l, &inv_d, tw.col_as_slice_mut(j));
+                    solve_tridiagonal(&l, &inv_d, w.col_as_slice_mut(j));
                 }
-                let mut f = Mat::<f64>::zeros(m, r);
-                matmul(f.as_mut(), q.as_ref(), tw.as_ref(), 1.0, false);
-                // [0 | F] in the layout that `small_system` expects: columns 3.. hold F.
-                let mut zf = Mat::<f64>::zeros(m, 3 + r);
-                zf.submatrix_mut(0, 3, m, r).copy_from(&f);
+                // [0 | K^12 F] with F = Q W, in the layout that `small_system` expects:
+                // columns 3.. hold K^12 F.
                 let mut a12_zf = Mat::<f64>::zeros(r, 3 + r);
-                matmul(a12_zf.as_mut(), basis.k_hat().submatrix(0, r, r, m), zf.as_ref(), 1.0, false);
+                matmul(a12_zf.as_mut().subcols_mut(3, r), k12_q.transpose(), w.as_ref(), 1.0, false);
                 let (lhs, _) = basis.small_system(&reg, &a12_zf, basis.g_hat(), &Mat::zeros(r, 3));
                 let small_inv = solve_small(&lhs, &DMatrix::identity(r + 4, r + 4), 1e-13)
                     .ok_or(RegistrationError::Undetermined { rank: r, needed: 4 })?;
-                Ok(Level { bend, l, inv_d, f, small_inv })
+                let mut h = basis.g().clone();
+                matmul(h.as_mut(), p.as_ref(), w.as_ref(), -bend, true);
+                Ok(Level { bend, l, inv_d, w, h, nu_rows: small_inv.rows(4, r).into_owned() })
             })
             .collect::<Result<Vec<_>, RegistrationError>>()?;
-        let q = Mat::from_fn(m, m, |i, j| q[(i, j)] as f32);
-        Ok(Self { levels, q, rot })
+        let pt = Panels::from_fn(m, n, |i, j| p[(j, i)] as f32);
+        let p = Panels::from_fn(n, m, |i, j| p[(i, j)] as f32);
+        Ok(Self { levels, p, pt, q1, k12_q, diag, offdiag, rot })
     }
 
     /// Whether these factorisations are those of the schedule `bends` and penalty `rot`.
@@ -103,68 +152,74 @@ impl Screening {
             && self.rot.iter().zip(rot).all(|(&a, b)| close(a, b))
     }
 
-    /// The unweighted fit at `level` to targets `t` (N×3); writes `f(x_i)` to `warped`.
-    pub(crate) fn fit(&self, basis: &TpsBasis, level: usize, t: &Mat<f64>, warped: &mut [Point]) -> ScreenedFit {
-        // Every product here has a side of at most 4 (the affine rank) or 3 (the axes):
-        // plain dot products and axpys over contiguous columns beat general matrix
-        // multiplication at these shapes.
+    /// The unweighted fit at `level` to `work.targets`; writes `f(x_i)` to `warped`.
+    pub(crate) fn fit(&self, level: usize, work: &mut ScreeningWork, warped: &mut [Point]) {
+        // Every product but the two with P has a side of at most 4 (the affine rank) or
+        // 3 (the axes): plain dot products over contiguous columns.
         let lv = &self.levels[level];
-        let n = basis.len();
-        let r = basis.affine_rank();
-        let m = n - r;
-        let mut t_hat = t.clone();
-        basis.q().apply_qt(&mut t_hat);
-        // z0 = Q (T + lambda I)^-1 Q^T t^_2.
-        let t32 = Mat::from_fn(m, 3, |i, j| t_hat[(r + i, j)] as f32);
-        let mut y32 = Mat::<f32>::zeros(m, 3);
-        matmul32(y32.as_mut(), self.q.transpose(), t32.as_ref());
-        let mut y = Mat::from_fn(m, 3, |i, j| f64::from(y32[(i, j)]));
-        for j in 0..3 {
-            solve_tridiagonal(&lv.l, &lv.inv_d, y.col_as_slice_mut(j));
+        let r = self.q1.ncols();
+        let t = &work.targets;
+        for (t32, t) in work.targets32.iter_mut().zip(t) {
+            t32.clear();
+            t32.extend(t.iter().map(|&v| v as f32));
         }
-        let y32 = Mat::from_fn(m, 3, |i, j| y[(i, j)] as f32);
-        let mut z32 = Mat::<f32>::zeros(m, 3);
-        matmul32(z32.as_mut(), self.q.as_ref(), y32.as_ref());
-        let mut z = Mat::from_fn(m, 3, |i, j| f64::from(z32[(i, j)]));
-        // The right-hand side [t^_1 - K^12 z0; 0; diag(rot)] of the dense system; K^ is
-        // symmetric, so row i of K^12 is column i of K^ below row r.
+        // y = (T + lambda I)^-1 P^T t.
+        let [t0, t1, t2] = &work.targets32;
+        self.pt.combine3([t0, t1, t2], &mut work.y32);
+        for (y, y32) in work.y.iter_mut().zip(&work.y32) {
+            y.clear();
+            y.extend(y32.iter().map(|&v| f64::from(v)));
+        }
+        solve_tridiagonal3(&lv.l, &lv.inv_d, &mut work.y);
+        for (y32, y) in work.y32.iter_mut().zip(&work.y) {
+            y32.clear();
+            y32.extend(y.iter().map(|&v| v as f32));
+        }
+        let [y0, y1, y2] = &work.y32;
+        self.p.combine3([y0, y1, y2], &mut work.py);
+        // The right-hand side [t^_1 - K^12 z0; 0; diag(rot)] of the dense system, and
+        // nu from the rows 4..4+r of its inverse.
         let mut rhs = [[0.0; 3]; 8];
-        for (i, row) in rhs.iter_mut().enumerate().take(r) {
-            let k_col = &basis.k_hat().col_as_slice(i)[r..];
-            for (j, v) in row.iter_mut().enumerate() {
-                *v = t_hat[(i, j)] - dot(k_col, z.col_as_slice(j));
+        for (l, row) in rhs.iter_mut().enumerate().take(r) {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v = dot(self.q1.col_as_slice(l), &t[c]) - dot(self.k12_q.col_as_slice(l), &work.y[c]);
             }
         }
         for k in 0..3 {
             rhs[r + 1 + k][k] = self.rot[k];
         }
-        // [d; nu] = small_inv rhs; only nu (rows 4..4+r) is needed.
-        let mut nu = [[0.0; 3]; 4];
-        for (l, row) in nu.iter_mut().enumerate().take(r) {
-            for (j, v) in row.iter_mut().enumerate() {
-                *v = (0..r + 4).map(|k| lv.small_inv[(4 + l, k)] * rhs[k][j]).sum();
+        for (l, row) in work.nu.iter_mut().enumerate().take(r) {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v = (0..r + 4).map(|k| lv.nu_rows[(l, k)] * rhs[k][c]).sum();
             }
         }
-        for j in 0..3 {
-            for (l, row) in nu.iter().enumerate().take(r) {
-                axpy(row[j], lv.f.col_as_slice(l), z.col_as_slice_mut(j));
-            }
-        }
-        let mut a = Mat::<f64>::zeros(n, 3);
-        a.submatrix_mut(r, 0, m, 3).copy_from(&z);
-        basis.q().apply_q(&mut a);
         // f(x_i) = t_i + r_i with the residual r = G nu - lambda a (unit weights).
-        let mut fx = t.clone();
-        for j in 0..3 {
-            axpy(-lv.bend, a.col_as_slice(j), fx.col_as_slice_mut(j));
-            for (l, row) in nu.iter().enumerate().take(r) {
-                axpy(row[j], basis.g().col_as_slice(l), fx.col_as_slice_mut(j));
+        for (i, out) in warped.iter_mut().enumerate() {
+            for (c, v) in out.iter_mut().enumerate() {
+                let h_nu: f64 = (0..r).map(|l| lv.h[(i, l)] * work.nu[l][c]).sum();
+                *v = t[c][i] - lv.bend * f64::from(work.py[c][i]) + h_nu;
             }
         }
-        for (i, w) in warped.iter_mut().enumerate() {
-            *w = [fx[(i, 0)], fx[(i, 1)], fx[(i, 2)]];
+        work.level = Some(level);
+    }
+
+    /// Bending cost of the last fit in `work` (0 before the first):
+    /// `sum_d z_d^T K^22 z_d = sum_d u_d^T T u_d` with `u = Q^T z = y + W nu`.
+    pub(crate) fn bending(&self, work: &ScreeningWork) -> f64 {
+        let Some(level) = work.level else { return 0.0 };
+        let w = &self.levels[level].w;
+        let mut total = 0.0;
+        for (c, y) in work.y.iter().enumerate() {
+            let u: Vec<f64> = y
+                .iter()
+                .enumerate()
+                .map(|(i, &yi)| yi + (0..w.ncols()).map(|l| w[(i, l)] * work.nu[l][c]).sum::<f64>())
+                .collect();
+            let diagonal: f64 = u.iter().zip(&self.diag).map(|(ui, di)| di * ui * ui).sum();
+            let off: f64 = u.windows(2).zip(&self.offdiag).map(|(pair, e)| e * pair[0] * pair[1]).sum();
+            total += diagonal + 2.0 * off;
         }
-        ScreenedFit { z }
+        total
     }
 }
 
@@ -190,7 +245,13 @@ mod tests {
             let t = Mat::from_fn(n, 3, |i, j| y[i][j]);
             for (level, &bend) in bends.iter().enumerate() {
                 let mut warped = vec![[0.0; 3]; n];
-                let fast = screening.fit(&basis, level, &t, &mut warped);
+                let mut work = ScreeningWork::new(n);
+                for (c, col) in work.targets.iter_mut().enumerate() {
+                    for (i, v) in col.iter_mut().enumerate() {
+                        *v = y[i][c];
+                    }
+                }
+                screening.fit(level, &mut work, &mut warped);
                 let exact = basis
                     .solve(t.clone(), None, &Regularization { bend, rot }, &mut crate::fit::Workspace::default())
                     .expect("exact");
@@ -206,7 +267,7 @@ mod tests {
                         );
                     }
                 }
-                let (b_fast, b_exact) = (basis.bending(&fast.z), basis.bending(&exact.z));
+                let (b_fast, b_exact) = (screening.bending(&work), basis.bending(&exact.z));
                 assert!((b_fast - b_exact).abs() < 1e-3 * b_exact.max(1e-3), "bending {b_fast} vs {b_exact}");
             }
         }
