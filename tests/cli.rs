@@ -237,6 +237,7 @@ fn bench_runs_small() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: Value = serde_json::from_str(stdout(&o).trim()).expect("json");
     assert!(v["screening_fits_per_s"].as_f64().expect("fits/s") > 0.0);
+    assert!(v["ranking_fits_per_s"].as_f64().expect("ranking fits/s") > 0.0);
     assert!(v["exact_ms_per_pair"].as_f64().expect("ms") > 0.0);
 }
 

@@ -106,6 +106,15 @@ fn registration(args: &RegistrationArgs) -> Result<()> {
         .map(|(x, y)| register_screening(x.cloud(), x.screening(), y.cloud(), y.screening(), &screening))
         .collect::<Result<Vec<_>, _>>()?;
     let fits_per_s = pairs as f64 / t.elapsed().as_secs_f64();
+    // Ranking throughput: one target against every prepared source, as the screening
+    // pass of `rank` runs (the target's factorisations stay in cache).
+    let target = &candidates[0].1;
+    let t = Instant::now();
+    candidates
+        .par_iter()
+        .map(|(x, _)| register_screening(x.cloud(), x.screening(), target.cloud(), target.screening(), &screening))
+        .collect::<Result<Vec<_>, _>>()?;
+    let ranking_fits_per_s = pairs as f64 / t.elapsed().as_secs_f64();
 
     // Ranking: one target against every source, from clouds to the ranking.
     let sources: Vec<Cloud> = clouds.iter().map(|(x, _)| x.clone()).collect();
@@ -122,6 +131,7 @@ fn registration(args: &RegistrationArgs) -> Result<()> {
             "exact_iterations": args.iterations,
             "exact_ms_per_pair": exact_ms,
             "screening_fits_per_s": fits_per_s,
+            "ranking_fits_per_s": ranking_fits_per_s,
             "screening_prepare_ms_per_cloud": prepare_ms_per_cloud,
             "rank_seconds": rank_s,
         });
@@ -133,7 +143,8 @@ fn registration(args: &RegistrationArgs) -> Result<()> {
             args.iterations
         );
         println!(
-            "screening pass, {} iterations: {fits_per_s:.0} bidirectional fits/s on {threads} threads",
+            "screening pass, {} iterations: {fits_per_s:.0} bidirectional fits/s on {threads} threads ({pairs} distinct pairs), \
+             {ranking_fits_per_s:.0} ranking one target against {pairs} sources",
             params.screening_iterations
         );
         println!("screening factorisations: {prepare_ms_per_cloud:.2} ms per cloud (one thread)");
