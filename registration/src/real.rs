@@ -104,8 +104,8 @@ pub fn exp_nonpositive(x: f64) -> f64 {
     const ROUND: f64 = 6_755_399_441_055_744.0;
     let underflow = x < -708.0;
     let x = x.max(-708.0);
-    let k = (x * LOG2_E + ROUND) - ROUND;
-    let r = x - k * LN2_HI - k * LN2_LO;
+    let k = x.mul_add(LOG2_E, ROUND) - ROUND;
+    let r = k.mul_add(-LN2_LO, k.mul_add(-LN2_HI, x));
     // Taylor polynomial of exp on |r| <= ln2 / 2; degree 13 reaches f64 precision.
     let mut p = 1.0 / 6_227_020_800.0;
     for c in [
@@ -127,9 +127,9 @@ pub fn exp_nonpositive(x: f64) -> f64 {
     }
     // 2^k through the exponent bits; k lies in [-1022, 0] here. Adding 2^52 puts the
     // integer k + 1023 in the low mantissa bits, which keeps the loop free of float ->
-    // integer conversions (not vectorisable before AVX-512).
-    let biased = (k + 1023.0 + 4_503_599_627_370_496.0).to_bits() & 0x7ff;
-    let scale = f64::from_bits(biased << 52);
+    // integer conversions (not vectorisable before AVX-512); the shift moves it into
+    // the exponent and drops the exponent bits of 2^52.
+    let scale = f64::from_bits((k + (1023.0 + 4_503_599_627_370_496.0)).to_bits() << 52);
     if underflow { 0.0 } else { p * scale }
 }
 
@@ -143,15 +143,14 @@ pub fn exp_nonpositive_f32(x: f32) -> f32 {
     const ROUND: f32 = 12_582_912.0;
     let underflow = x < -87.0;
     let x = x.max(-87.0);
-    let k = (x * LOG2_E + ROUND) - ROUND;
-    let r = x - k * LN2_HI - k * LN2_LO;
+    let k = x.mul_add(LOG2_E, ROUND) - ROUND;
+    let r = k.mul_add(-LN2_LO, k.mul_add(-LN2_HI, x));
     // Taylor polynomial of degree 6: the remainder, r^7 / 7! <= 1.2e-7, is f32 rounding.
     let mut p = 1.0 / 720.0;
     for c in [1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
         p = p.mul_add(r, c);
     }
-    let biased = (k + 127.0 + 8_388_608.0).to_bits() & 0xff;
-    let scale = f32::from_bits(biased << 23);
+    let scale = f32::from_bits((k + (127.0 + 8_388_608.0)).to_bits() << 23);
     if underflow { 0.0 } else { p * scale }
 }
 

@@ -17,7 +17,7 @@ use crate::error::RegistrationError;
 use crate::fit::{Regularization, TpsBasis};
 use crate::kernel::Point;
 use crate::linalg::{ldlt_tridiagonal, matmul, solve_small, solve_tridiagonal, solve_tridiagonal3, tridiagonalize};
-use crate::real::{Panels, dot};
+use crate::real::{Panels, axpy};
 
 /// Precomputed factorisations of one point set for one annealing schedule.
 ///
@@ -28,16 +28,16 @@ use crate::real::{Panels, dot};
 #[derive(Debug, Clone)]
 pub struct Screening {
     levels: Vec<Level>,
-    /// `P = Q_2 Q` (N×M) and `P^T`, in `f32`: the screening pass streams each once
-    /// per fit, and half the bytes is what counts once a library of them no longer
-    /// fits in cache. Both products run as sums of columns (multiply-adds, no
-    /// reductions), so each has its own layout.
-    p: Panels<f32>,
-    pt: Panels<f32>,
-    /// `Q_1` (N×r): `t^_1 = Q_1^T t`.
-    q1: Mat<f64>,
-    /// `(K^12 Q)^T` (M×r): `K^12 z0 = (K^12 Q) y`.
-    k12_q: Mat<f64>,
+    /// `[P^T; Q_1^T]` ((M+r)×N) and `[P; K^12 Q]` ((N+r)×M), `P = Q_2 Q`, in `f32`:
+    /// the screening pass streams each once per fit, and half the bytes is what counts
+    /// once a library of them no longer fits in cache. Both products run as sums of
+    /// columns (multiply-adds, no reductions), so each has its own layout; the `r`
+    /// rows below `P^T` and `P` give `t^_1 = Q_1^T t` and `K^12 z0 = (K^12 Q) y` in the
+    /// same passes.
+    pt_q1t: Panels<f32>,
+    p_k12q: Panels<f32>,
+    /// The affine rank `r`.
+    rank: usize,
     /// Diagonal and subdiagonal of `T`, for the bending cost `u^T T u`.
     diag: Vec<f64>,
     offdiag: Vec<f64>,
@@ -69,8 +69,10 @@ pub(crate) struct ScreeningWork {
     /// `y = (T + lambda I)^-1 P^T t`.
     y: [Vec<f64>; 3],
     y32: [Vec<f32>; 3],
-    /// `P y`.
+    /// `P y`, then `(K^12 Q) y`.
     py: [Vec<f32>; 3],
+    /// `f(x_i)`, one column per axis.
+    warped: [Vec<f64>; 3],
     /// `nu` by row (affine index) and axis.
     nu: [[f64; 3]; 4],
     /// The level of the last fit, `None` before the first.
@@ -138,9 +140,9 @@ impl Screening {
                 Ok(Level { bend, l, inv_d, w, h, nu_rows: small_inv.rows(4, r).into_owned() })
             })
             .collect::<Result<Vec<_>, RegistrationError>>()?;
-        let pt = Panels::from_fn(m, n, |i, j| p[(j, i)] as f32);
-        let p = Panels::from_fn(n, m, |i, j| p[(i, j)] as f32);
-        Ok(Self { levels, p, pt, q1, k12_q, diag, offdiag, rot })
+        let pt_q1t = Panels::from_fn(m + r, n, |i, j| if i < m { p[(j, i)] } else { q1[(j, i - m)] } as f32);
+        let p_k12q = Panels::from_fn(n + r, m, |i, j| if i < n { p[(i, j)] } else { k12_q[(j, i - n)] } as f32);
+        Ok(Self { levels, pt_q1t, p_k12q, rank: r, diag, offdiag, rot })
     }
 
     /// Whether these factorisations are those of the schedule `bends` and penalty `rot`.
@@ -154,35 +156,38 @@ impl Screening {
 
     /// The unweighted fit at `level` to `work.targets`; writes `f(x_i)` to `warped`.
     pub(crate) fn fit(&self, level: usize, work: &mut ScreeningWork, warped: &mut [Point]) {
-        // Every product but the two with P has a side of at most 4 (the affine rank) or
-        // 3 (the axes): plain dot products over contiguous columns.
         let lv = &self.levels[level];
-        let r = self.q1.ncols();
+        let (r, m) = (self.rank, lv.inv_d.len());
         let t = &work.targets;
         for (t32, t) in work.targets32.iter_mut().zip(t) {
             t32.clear();
             t32.extend(t.iter().map(|&v| v as f32));
         }
-        // y = (T + lambda I)^-1 P^T t.
+        // y = (T + lambda I)^-1 P^T t, and t^_1 = Q_1^T t from the same pass.
         let [t0, t1, t2] = &work.targets32;
-        self.pt.combine3([t0, t1, t2], &mut work.y32);
-        for (y, y32) in work.y.iter_mut().zip(&work.y32) {
+        self.pt_q1t.combine3([t0, t1, t2], &mut work.y32);
+        let mut rhs = [[0.0; 3]; 8];
+        for (c, (y, y32)) in work.y.iter_mut().zip(&work.y32).enumerate() {
             y.clear();
-            y.extend(y32.iter().map(|&v| f64::from(v)));
+            y.extend(y32[..m].iter().map(|&v| f64::from(v)));
+            for (l, row) in rhs.iter_mut().enumerate().take(r) {
+                row[c] = f64::from(y32[m + l]);
+            }
         }
         solve_tridiagonal3(&lv.l, &lv.inv_d, &mut work.y);
         for (y32, y) in work.y32.iter_mut().zip(&work.y) {
             y32.clear();
             y32.extend(y.iter().map(|&v| v as f32));
         }
+        // P y, and K^12 z0 = (K^12 Q) y from the same pass.
         let [y0, y1, y2] = &work.y32;
-        self.p.combine3([y0, y1, y2], &mut work.py);
+        self.p_k12q.combine3([y0, y1, y2], &mut work.py);
+        let n = work.py[0].len() - r;
         // The right-hand side [t^_1 - K^12 z0; 0; diag(rot)] of the dense system, and
         // nu from the rows 4..4+r of its inverse.
-        let mut rhs = [[0.0; 3]; 8];
-        for (l, row) in rhs.iter_mut().enumerate().take(r) {
-            for (c, v) in row.iter_mut().enumerate() {
-                *v = dot(self.q1.col_as_slice(l), &t[c]) - dot(self.k12_q.col_as_slice(l), &work.y[c]);
+        for (c, py) in work.py.iter().enumerate() {
+            for (l, row) in rhs.iter_mut().enumerate().take(r) {
+                row[c] -= f64::from(py[n + l]);
             }
         }
         for k in 0..3 {
@@ -194,11 +199,15 @@ impl Screening {
             }
         }
         // f(x_i) = t_i + r_i with the residual r = G nu - lambda a (unit weights).
-        for (i, out) in warped.iter_mut().enumerate() {
-            for (c, v) in out.iter_mut().enumerate() {
-                let h_nu: f64 = (0..r).map(|l| lv.h[(i, l)] * work.nu[l][c]).sum();
-                *v = t[c][i] - lv.bend * f64::from(work.py[c][i]) + h_nu;
+        for (c, fx) in work.warped.iter_mut().enumerate() {
+            fx.clear();
+            fx.extend(t[c].iter().zip(&work.py[c][..n]).map(|(&ti, &ai)| ti - lv.bend * f64::from(ai)));
+            for l in 0..r {
+                axpy(work.nu[l][c], lv.h.col_as_slice(l), fx);
             }
+        }
+        for (i, out) in warped.iter_mut().enumerate() {
+            *out = [work.warped[0][i], work.warped[1][i], work.warped[2][i]];
         }
         work.level = Some(level);
     }
