@@ -314,3 +314,26 @@ fn bad_input_gets_clear_errors_and_leaves_no_output() {
         .collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
 }
+
+#[test]
+fn the_front_binary_runs_registration_without_libtorch_and_hands_on_the_rest() {
+    let front = Path::new(env!("CARGO_BIN_EXE_lfd"));
+    let ldd = Command::new("ldd").arg(front).output().expect("running ldd");
+    let libraries = stdout(&ldd);
+    assert!(ldd.status.success() && libraries.contains("libc.so"), "ldd lfd: {libraries}");
+    assert!(!libraries.contains("libtorch") && !libraries.contains("libpython"), "lfd links {libraries}");
+    // Every other command reaches lfd-full, which names itself lfd.
+    let o = lfd(&["scene", "--help"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("Usage: lfd scene"), "{}", stdout(&o));
+    // Alone, the front runs the registration commands and says what it misses for the rest.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let alone = dir.path().join("lfd");
+    std::fs::copy(front, &alone).expect("copying lfd");
+    let o = Command::new(&alone).args(["rank", "--help"]).output().expect("running lfd");
+    assert!(o.status.success() && stdout(&o).contains("Usage: lfd rank"), "{}", stderr(&o));
+    let o = Command::new(&alone).args(["scene", "--help"]).output().expect("running lfd");
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(e.contains("cannot start") && e.contains("lfd-full"), "{e}");
+}

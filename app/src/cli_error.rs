@@ -12,3 +12,23 @@ impl std::fmt::Display for UsageError {
 }
 
 impl std::error::Error for UsageError {}
+
+/// The exit code of a command line clap refused: 0 for `--help` and `--version`
+/// (printed to stdout), 2 for real usage errors.
+pub fn parse_failure(e: &clap::Error) -> std::process::ExitCode {
+    let code = if e.use_stderr() { 2 } else { 0 };
+    let _ = e.print();
+    std::process::ExitCode::from(code)
+}
+
+/// The exit code of a command's outcome: 0 success, 2 a [`UsageError`], 1 anything
+/// else (bad data), with the error's chain printed to stderr.
+pub fn exit_code(result: anyhow::Result<()>) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::from(if e.downcast_ref::<UsageError>().is_some() { 2 } else { 1 })
+        }
+    }
+}

@@ -1,7 +1,10 @@
 //! `lfd`: learning from demonstration on deformable objects.
 //!
-//! This binary is glue: the algorithms live in the library crates. Only `main` maps
-//! outcomes to exit codes: 0 success, 1 bad data, 2 bad usage.
+//! The front binary. It runs the registration commands (`fit`, `register`, `warp`,
+//! `rank`) itself and hands every other command line, help included, to `lfd-full`
+//! beside it: the full binary links libtorch for the appearance CNN, whose static
+//! initialisers take about half a second at every start, longer than a ranking of
+//! 300 clouds.
 
 // Doc comments of the argument structs are the command-line help, where backticks
 // around PLY property names would be printed literally.
@@ -9,93 +12,50 @@
 
 mod cli_error;
 mod cloud_io;
-mod cmd;
-mod heap;
 mod output;
-mod patch_labels;
-mod pipeline;
 mod ply;
+mod registration_cli;
 mod rpm_args;
-mod tui;
 mod warpfile;
 
+/// The registration commands' modules (the rest of `cmd` belongs to `lfd-full`).
+mod cmd {
+    pub mod fit;
+    pub mod rank;
+    pub mod register;
+    pub mod warp;
+}
+
+use std::os::unix::process::CommandExt;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use crate::cli_error::UsageError;
-
-/// Learning from demonstration on deformable objects: non-rigid registration with
-/// appearance priors, demo ranking and trajectory warping.
+/// The registration commands, parsed as `lfd-full` parses them.
 #[derive(Debug, Parser)]
-#[command(name = "lfd", version, about, long_about = None, propagate_version = true)]
+#[command(name = "lfd", version, long_about = None, propagate_version = true)]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Debug, Subcommand)]
-enum Command {
-    /// Fit a thin-plate spline to known correspondences (point i of SOURCE -> point i of TARGET).
-    #[command(allow_negative_numbers = true)]
-    Fit(cmd::fit::Args),
-    /// Register SOURCE to TARGET with TPS-RPM (with the appearance prior when both carry labels).
-    #[command(allow_negative_numbers = true)]
-    Register(cmd::register::Args),
-    /// Apply a saved warp to a point cloud or to a list of poses.
-    Warp(cmd::warp::Args),
-    /// Rank SOURCE clouds by how well they register to TARGET.
-    #[command(allow_negative_numbers = true)]
-    Rank(cmd::rank::Args),
-    /// Label a camera cloud with the patch CNN's class probabilities.
-    Label(cmd::label::Args),
-    /// Appearance: patch datasets from simulation, training and evaluating the patch CNN.
-    Appearance(cmd::appearance::Args),
-    /// The demo library: list, show, check, remove, export and recover demonstrations.
-    Demos(cmd::demos::Args),
-    /// Generate and check simulated rope and towel scenes with ground truth.
-    Scene(cmd::scene::Args),
-    /// Measure performance.
-    Bench(cmd::bench::Args),
-    /// The main job: a cached library of scripted demos, a new scene, selection,
-    /// transfer and replay on the PR2, saved for Rerun.
-    Demo(cmd::demo::Args),
-    /// Choose the demo that fits a scene, warp its trajectory and execute it on the PR2.
-    Transfer(cmd::transfer::Args),
-    /// The terminal recorder: drive the PR2 from the keyboard, record demos, browse and
-    /// play them back, run transfers.
-    Record(cmd::record::Args),
+    command: registration_cli::Command,
 }
 
 fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
-        Ok(cli) => cli,
-        Err(e) => {
-            // --help and --version print to stdout and succeed; real usage errors exit 2.
-            let code = if e.use_stderr() { 2 } else { 0 };
-            let _ = e.print();
-            return ExitCode::from(code);
-        }
-    };
-    let result = match cli.command {
-        Command::Fit(args) => cmd::fit::run(&args),
-        Command::Register(args) => cmd::register::run(&args),
-        Command::Warp(args) => cmd::warp::run(&args),
-        Command::Rank(args) => cmd::rank::run(&args),
-        Command::Appearance(args) => cmd::appearance::run(&args),
-        Command::Label(args) => cmd::label::run(&args),
-        Command::Demos(args) => cmd::demos::run(&args),
-        Command::Scene(args) => cmd::scene::run(&args),
-        Command::Bench(args) => cmd::bench::run(&args),
-        Command::Demo(args) => cmd::demo::run(&args),
-        Command::Transfer(args) => cmd::transfer::run(&args),
-        Command::Record(args) => cmd::record::run(&args),
-    };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(if e.downcast_ref::<UsageError>().is_some() { 2 } else { 1 })
-        }
+    let first = std::env::args_os().nth(1);
+    if first.as_ref().and_then(|a| a.to_str()).is_some_and(registration_cli::Command::has_subcommand) {
+        return match Cli::try_parse() {
+            Ok(cli) => cli_error::exit_code(cli.command.run()),
+            Err(e) => cli_error::parse_failure(&e),
+        };
     }
+    let full = match std::env::current_exe() {
+        Ok(exe) => exe.with_file_name("lfd-full"),
+        Err(e) => {
+            eprintln!("error: cannot find lfd's own path to start lfd-full: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    // exec only returns on failure.
+    let e = std::process::Command::new(&full).arg0("lfd").args(std::env::args_os().skip(1)).exec();
+    eprintln!("error: cannot start {}: {e} (it is built with lfd: `make build`)", full.display());
+    ExitCode::from(1)
 }

@@ -189,7 +189,7 @@ fn dataset(args: &DatasetArgs) -> Result<()> {
         class_counts: counts.clone(),
         samples,
     };
-    crate::output::write_dir_atomic(
+    crate::output_dir::write_dir_atomic(
         &args.out,
         &[("patches.bin", bytes), ("dataset.json", serde_json::to_vec_pretty(&manifest)?)],
     )?;

@@ -111,7 +111,7 @@ fn run_generate(args: &GenerateArgs) -> Result<()> {
 /// Writes the scene into a fresh sibling directory and renames it into place, so that
 /// `dir` either does not exist or holds the whole scene.
 fn write_scene(dir: &Path, scene: &Scene, time_step_secs: f64) -> Result<()> {
-    crate::output::write_dir_atomic(
+    crate::output_dir::write_dir_atomic(
         dir,
         &[
             ("cloud.ply", ply::encode(&scene_cloud(scene)).context("encoding cloud.ply")?),
