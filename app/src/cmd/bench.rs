@@ -100,21 +100,22 @@ fn registration(args: &RegistrationArgs) -> Result<()> {
         .collect::<Result<_>>()?;
     let prepare_ms_per_cloud = t.elapsed().as_secs_f64() * 1e3 / (2 * pairs) as f64 * threads as f64;
     let screening = params.screening();
-    let t = Instant::now();
-    candidates
-        .par_iter()
-        .map(|(x, y)| register_screening(x.cloud(), x.screening(), y.cloud(), y.screening(), &screening))
-        .collect::<Result<Vec<_>, _>>()?;
-    let fits_per_s = pairs as f64 / t.elapsed().as_secs_f64();
-    // Ranking throughput: one target against every prepared source, as the screening
-    // pass of `rank` runs (the target's factorisations stay in cache).
-    let target = &candidates[0].1;
-    let t = Instant::now();
-    candidates
-        .par_iter()
-        .map(|(x, _)| register_screening(x.cloud(), x.screening(), target.cloud(), target.screening(), &screening))
-        .collect::<Result<Vec<_>, _>>()?;
-    let ranking_fits_per_s = pairs as f64 / t.elapsed().as_secs_f64();
+    // Screening fits per second over every pair, each source against its own target or,
+    // as the screening pass of `rank` runs, all against one (whose factorisations then
+    // stay in cache).
+    let screen_rate = |shared: Option<&Candidate>| -> Result<f64> {
+        let t = Instant::now();
+        candidates
+            .par_iter()
+            .map(|(x, y)| {
+                let y = shared.unwrap_or(y);
+                register_screening(x.cloud(), x.screening(), y.cloud(), y.screening(), &screening)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(pairs as f64 / t.elapsed().as_secs_f64())
+    };
+    let fits_per_s = screen_rate(None)?;
+    let ranking_fits_per_s = screen_rate(Some(&candidates[0].1))?;
 
     // Ranking: one target against every source, from clouds to the ranking.
     let sources: Vec<Cloud> = clouds.iter().map(|(x, _)| x.clone()).collect();
