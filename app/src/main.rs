@@ -12,6 +12,7 @@
 
 mod cli_error;
 mod cloud_io;
+mod heap;
 mod output;
 mod ply;
 mod registration_cli;

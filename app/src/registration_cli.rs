@@ -25,6 +25,7 @@ pub enum Command {
 impl Command {
     /// Runs the command.
     pub fn run(self) -> Result<()> {
+        crate::heap::keep_freed_memory();
         match self {
             Self::Fit(args) => cmd::fit::run(&args),
             Self::Register(args) => cmd::register::run(&args),

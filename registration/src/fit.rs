@@ -70,13 +70,11 @@ impl Regularization {
     }
 }
 
-/// Everything about a point set that every fit on it shares: the kernel matrix, the QR
-/// of the affine columns and the kernel in that basis. Build it once per point set.
+/// Everything about a point set that every fit on it shares: the QR of the affine
+/// columns and the kernel matrix in that basis. Build it once per point set.
 #[derive(Debug, Clone)]
 pub struct TpsBasis {
     points: Vec<Point>,
-    /// `K` (N×N).
-    kernel: Mat<f64>,
     /// `Q` with `range(Q_1) = range(P)`.
     q: Householder,
     /// `rank(P)`: 4, or less for coplanar / collinear points.
@@ -129,15 +127,14 @@ impl TpsBasis {
     pub fn new(points: &[Point], what: &'static str) -> Result<Self, RegistrationError> {
         validate_points(points, what, 4)?;
         let n = points.len();
-        let kernel = kernel_matrix(points);
-        check_distinct(points, &kernel, what)?;
         let p = Mat::from_fn(n, 4, |i, j| if j == 0 { 1.0 } else { points[i][j - 1] });
         let qr = Householder::pivoted_qr(p.as_ref(), RANK_TOL);
         let (q, rank) = (qr.q, qr.rank);
         let mut qtp = p.clone();
         q.apply_qt(&mut qtp);
         let r_p = DMatrix::from_fn(rank, 4, |i, j| qtp[(i, j)]);
-        let mut k_hat = kernel.clone();
+        let mut k_hat = kernel_matrix(points);
+        check_distinct(points, &k_hat, what)?;
         q.sandwich(&mut k_hat);
         let m = n - rank;
         // K^22 is positive definite on distinct points (the kernel is conditionally
@@ -165,7 +162,7 @@ impl TpsBasis {
         }
         let mut g = g_hat.clone();
         q.apply_q(&mut g);
-        Ok(Self { points: points.to_vec(), kernel, q, rank, r_p, k_hat, g, g_hat })
+        Ok(Self { points: points.to_vec(), q, rank, r_p, k_hat, g, g_hat })
     }
 
     /// Number of points N.
@@ -350,11 +347,13 @@ impl TpsBasis {
         (lhs, rhs)
     }
 
-    /// `f(x_i)` at the control points (N×3), as `K a + P d`.
+    /// `f(x_i)` at the control points (N×3), as `K a + P d` with
+    /// `K a = Q K^ Q^T a = Q K^ [0; z]`.
     pub(crate) fn eval_at_points(&self, sol: &Solution, out: &mut [Point]) {
-        let n = self.len();
+        let (n, r) = (self.len(), self.rank);
         let mut ka = Mat::<f64>::zeros(n, 3);
-        matmul(ka.as_mut(), self.kernel.as_ref(), sol.a.as_ref(), 1.0, false);
+        matmul(ka.as_mut(), self.k_hat.subcols(r, n - r), sol.z.as_ref(), 1.0, false);
+        self.q.apply_q(&mut ka);
         for (i, o) in out.iter_mut().enumerate() {
             let p = sol.linear * Vector3::from(self.points[i]) + sol.translation;
             *o = [p[0] + ka[(i, 0)], p[1] + ka[(i, 1)], p[2] + ka[(i, 2)]];

@@ -212,15 +212,18 @@ pub struct Panels<T> {
 impl<T: Real> Panels<T> {
     /// The `rows`×`cols` matrix with entries `entry(i, j)`.
     pub fn from_fn(rows: usize, cols: usize, entry: impl Fn(usize, usize) -> T) -> Self {
-        let data = (0..rows.div_ceil(PANEL_ROWS))
-            .flat_map(|panel| (0..cols).map(move |j| (panel, j)))
-            .map(|(panel, j)| {
-                std::array::from_fn(|l| {
-                    let i = panel * PANEL_ROWS + l;
-                    if i < rows { entry(i, j) } else { T::ZERO }
-                })
-            })
-            .collect();
+        let panels = rows.div_ceil(PANEL_ROWS);
+        let mut data = Vec::with_capacity(panels * cols);
+        for first in (0..panels).map(|panel| panel * PANEL_ROWS) {
+            let height = PANEL_ROWS.min(rows - first);
+            for j in 0..cols {
+                let mut column = [T::ZERO; PANEL_ROWS];
+                for (l, v) in column[..height].iter_mut().enumerate() {
+                    *v = entry(first + l, j);
+                }
+                data.push(column);
+            }
+        }
         Self { data, rows, cols }
     }
 

@@ -67,6 +67,8 @@ pub fn run(args: &Args) -> Result<()> {
 }
 
 fn registration(args: &RegistrationArgs) -> Result<()> {
+    // The heap the registration commands run with, so that the figures are theirs.
+    crate::heap::keep_freed_memory();
     let n = args.points as usize;
     let pairs = args.pairs as usize;
     let threads = rayon::current_num_threads();
