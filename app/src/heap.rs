@@ -6,9 +6,9 @@
 //! activations, gradients and convolution buffers (several MB each), and training the
 //! towel model on a 2-core machine spent 15 % of its wall time there, all of it system
 //! time. Ranking is another: every cloud's basis and screening factorisations are N×N
-//! matrices (170 KB at 150 points), made and dropped per cloud, and fresh pages were a
-//! third of a cloud's preparation time. Kept in the heap, the freed blocks are reused
-//! as they are.
+//! matrices (170 KB at 150 points), made and dropped per cloud, and preparing one cloud
+//! over and over took 1.6 ms each with the default heap, 1.0 ms with the blocks kept.
+//! Kept in the heap, the freed blocks are reused as they are.
 
 // `mallopt` is a C function; it only changes how the C heap serves later requests.
 #![allow(unsafe_code)]
