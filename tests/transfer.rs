@@ -154,6 +154,61 @@ fn synthesized_demos_transfer_to_a_new_scene_and_the_recording_verifies() {
     }
 }
 
+#[test]
+fn chained_demonstrations_record_each_step_from_the_rope_the_step_before_left() {
+    let dir = tempfile::tempdir().unwrap();
+    let library = dir.path().join("library");
+    let lib = library.to_str().unwrap();
+    // A chain demonstrates every step: it takes no --step.
+    let o = lfd(&["demos", "synthesize", "--library", lib, "--chain", "--step", "2"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--step"), "{}", text(&o));
+
+    let o = lfd(&["demos", "synthesize", "--library", lib, "--chain", "--count", "1", "--tries", "3"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = text(&o);
+    let ropes: Vec<&str> = out.lines().filter(|l| l.starts_with("rope 1000")).collect();
+    let knotted = out.lines().find_map(|l| l.strip_suffix(" chains tied the knot")).expect("the chains' summary");
+    // Three straight ropes (--count 1 × --tries 3), fewer when a chain tied the knot.
+    match knotted {
+        "0" => assert_eq!(ropes.len(), 3, "{out}"),
+        "1" => assert!(ropes.last().is_some_and(|l| l.contains("step 3 kept")), "{out}"),
+        other => panic!("{other} chains tied the knot, of 1 asked: {out}"),
+    }
+    let mut kept_ids = Vec::new();
+    for (k, line) in ropes.iter().enumerate() {
+        let seed = 100_000 + k;
+        assert!(line.starts_with(&format!("rope {seed}: step 1 ")), "{line}");
+        let steps: Vec<&str> = line.split(';').map(str::trim).filter(|s| !s.is_empty()).collect();
+        for (n, step) in steps.iter().enumerate() {
+            assert!(step.contains(&format!("step {} ", n + 1)), "{line}");
+            if step.contains(" kept ") {
+                kept_ids.push(format!("rope-step{}-chain{seed}", n + 1));
+            } else {
+                // A chain ends at its first step that is not kept.
+                assert_eq!(n + 1, steps.len(), "{line}");
+            }
+        }
+    }
+    // The kept steps, and nothing else, are in the library, said to come from a chain:
+    // no generator lays their rope out again.
+    let (entries, unreadable) = Library::new(&library).entries().expect("the library");
+    assert!(unreadable.is_empty());
+    let mut ids: Vec<String> = entries.iter().map(|e| e.info.id.clone()).collect();
+    ids.sort();
+    kept_ids.sort();
+    assert_eq!(ids, kept_ids, "{out}");
+    for e in &entries {
+        assert_eq!(e.info.origin, None, "{}", e.info.id);
+        assert!(e.info.notes.contains("the scripted steps before it"), "{}", e.info.notes);
+        assert_eq!(Some(e.info.step.as_str()), e.info.id.strip_prefix("rope-step").and_then(|r| r.get(..1)));
+    }
+    for n in 1..=3 {
+        let count = kept_ids.iter().filter(|id| id.starts_with(&format!("rope-step{n}-"))).count();
+        assert!(out.contains(&format!("step {n}: {count} demos kept")), "{out}");
+    }
+}
+
 /// A library with one step-1 demo whose gripper path runs just above the table 3 m to the
 /// robot's left, beyond either arm's reach wherever the warp takes it.
 fn library_with_an_unreachable_demo(root: &Path) {

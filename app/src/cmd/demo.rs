@@ -82,6 +82,7 @@ pub fn run(args: &Args) -> Result<()> {
             seed: 100_000,
             tries: 4,
             model: PathBuf::from(ROPE_MODEL),
+            chain: false,
         };
         synthesize::run(&library, &synth)?;
     } else {

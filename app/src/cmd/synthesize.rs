@@ -1,6 +1,7 @@
 //! `lfd demos synthesize`: scripted demonstrations of the overhand-knot steps recorded
 //! into the library, each kept only when the rope ends as its step should.
 
+use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
@@ -12,7 +13,7 @@ use lfd_robot::scene::rope::RopeStep;
 use lfd_robot::sim::WorldConfig;
 use lfd_robot::sim::pybullet::PyBullet;
 
-use crate::pipeline::synthesize::{Attempt, ROPE_TASK, demonstrate};
+use crate::pipeline::synthesize::{Attempt, ROPE_TASK, demonstrate, demonstrate_chain};
 
 /// The shipped rope model.
 pub const ROPE_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../appearance/models/rope.safetensors");
@@ -38,6 +39,12 @@ pub struct Args {
     /// The patch CNN that labels the demo scenes.
     #[arg(long, default_value = ROPE_MODEL)]
     pub model: PathBuf,
+    /// Demonstrate whole knots: on each straight rope the three steps one after the
+    /// other, each from the rope the carry before it left (a chain ends at its first
+    /// step that goes wrong). `--count` is then the number of whole chains, and every
+    /// step of every chain that comes out right is kept.
+    #[arg(long, conflicts_with = "step")]
+    pub chain: bool,
 }
 
 /// Runs `lfd demos synthesize`; returns the demos kept per step.
@@ -56,16 +63,31 @@ pub fn run(library: &Library, args: &Args) -> Result<Vec<(RopeStep, usize)>> {
     let model = PatchNet::load(&args.model)?;
     let config = WorldConfig::default();
     let mut sim = PyBullet::new(Pr2::builtin()?, config.clone()).context("starting the simulator")?;
+    let kept = if args.chain {
+        chains(&mut sim, library, &model, args, &config)?
+    } else {
+        one_step_at_a_time(&mut sim, library, &model, &steps, args, &config)?
+    };
+    // The index knows every new demo, so later readers change nothing in the library.
+    library.entries()?;
+    println!("library: {}", library.root().display());
+    Ok(kept)
+}
+
+/// Each of `steps` on scenes generated in its start configuration until `args.count`
+/// demos are kept or `count × tries` scenes were tried; the demos kept per step.
+fn one_step_at_a_time(
+    sim: &mut PyBullet,
+    library: &Library,
+    model: &PatchNet,
+    steps: &[RopeStep],
+    args: &Args,
+    config: &WorldConfig,
+) -> Result<Vec<(RopeStep, usize)>> {
     let mut kept_per_step = Vec::new();
     for (k, &step) in steps.iter().enumerate() {
         let tries = (args.count * args.tries).max(1);
-        let bar = ProgressBar::new(args.count as u64).with_style(
-            ProgressStyle::with_template("step {msg} [{bar:30}] {pos}/{len} kept, {elapsed} ({eta} left)")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        bar.set_message(step.number().to_string());
-        // A hidden bar (no terminal) prints nothing: then the lines go to stderr alone.
-        let say = |line: String| if bar.is_hidden() { eprintln!("{line}") } else { bar.println(line) };
+        let bar = progress(args.count, &format!("step {}", step.number()), "kept");
         let (mut kept, mut wrong, mut skipped) = (0, 0, 0);
         // Seeds of different steps do not overlap.
         let first = args.seed + k as u64 * tries as u64;
@@ -73,24 +95,16 @@ pub fn run(library: &Library, args: &Args) -> Result<Vec<(RopeStep, usize)>> {
             if kept == args.count {
                 break;
             }
-            match demonstrate(&mut sim, library, &model, step, seed, &config.table)? {
-                Attempt::Kept(path, outcome) => {
+            let attempt = demonstrate(sim, library, model, step, seed, &config.table)?;
+            match attempt {
+                Attempt::Kept(..) => {
                     kept += 1;
                     bar.inc(1);
-                    say(format!("seed {seed}: kept {} (`{}`)", path.display(), outcome.pattern));
                 }
-                Attempt::WrongOutcome(outcome) => {
-                    wrong += 1;
-                    say(format!(
-                        "seed {seed}: discarded, the rope ended `{}` (goal `{}`)",
-                        outcome.pattern, outcome.goal
-                    ));
-                }
-                Attempt::Skipped(why) => {
-                    skipped += 1;
-                    say(format!("seed {seed}: not demonstrated: {why}"));
-                }
+                Attempt::WrongOutcome(_) => wrong += 1,
+                Attempt::Skipped(_) => skipped += 1,
             }
+            say(&bar, format!("seed {seed}: {}", describe(&attempt)));
         }
         bar.finish_and_clear();
         println!(
@@ -99,8 +113,70 @@ pub fn run(library: &Library, args: &Args) -> Result<Vec<(RopeStep, usize)>> {
         );
         kept_per_step.push((step, kept));
     }
-    // The index knows every new demo, so later readers change nothing in the library.
-    library.entries()?;
-    println!("library: {}", library.root().display());
     Ok(kept_per_step)
+}
+
+/// Whole chains from straight ropes until `args.count` of them reach the knot or
+/// `count × tries` ropes were tried; the demos kept per step.
+fn chains(
+    sim: &mut PyBullet,
+    library: &Library,
+    model: &PatchNet,
+    args: &Args,
+    config: &WorldConfig,
+) -> Result<Vec<(RopeStep, usize)>> {
+    let bar = progress(args.count, "chains", "knotted");
+    let mut kept = RopeStep::ALL.map(|step| (step, 0));
+    let mut knotted = 0;
+    for seed in args.seed..args.seed + (args.count * args.tries).max(1) as u64 {
+        if knotted == args.count {
+            break;
+        }
+        let attempts = demonstrate_chain(sim, library, model, seed, &config.table)?;
+        let mut line = format!("rope {seed}:");
+        for (step, attempt) in &attempts {
+            if let (Attempt::Kept(..), Some((_, n))) = (attempt, kept.iter_mut().find(|(s, _)| s == step)) {
+                *n += 1;
+            }
+            write!(line, " step {} {};", step.number(), describe(attempt))?;
+        }
+        if attempts.len() == RopeStep::ALL.len() && matches!(attempts.last(), Some((_, Attempt::Kept(..)))) {
+            knotted += 1;
+            bar.inc(1);
+        }
+        say(&bar, line);
+    }
+    bar.finish_and_clear();
+    for (step, n) in &kept {
+        println!("step {}: {n} demos kept", step.number());
+    }
+    println!("{knotted} chains tied the knot");
+    Ok(kept.to_vec())
+}
+
+/// What became of a scene, in words.
+fn describe(attempt: &Attempt) -> String {
+    match attempt {
+        Attempt::Kept(path, outcome) => format!("kept {} (`{}`)", path.display(), outcome.pattern),
+        Attempt::WrongOutcome(outcome) => {
+            format!("discarded, the rope ended `{}` (goal `{}`)", outcome.pattern, outcome.goal)
+        }
+        Attempt::Skipped(why) => format!("not demonstrated: {why}"),
+    }
+}
+
+/// A progress bar of `len` items, `what` before it and `done` after its count.
+fn progress(len: usize, what: &str, done: &str) -> ProgressBar {
+    ProgressBar::new(len as u64).with_style(
+        ProgressStyle::with_template(&format!(
+            "{what} [{{bar:30}}] {{pos}}/{{len}} {done}, {{elapsed}} ({{eta}} left)"
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    )
+}
+
+/// Prints `line` above `bar`; a hidden bar (no terminal) prints nothing, so then the
+/// line goes to stderr alone.
+fn say(bar: &ProgressBar, line: String) {
+    if bar.is_hidden() { eprintln!("{line}") } else { bar.println(line) }
 }

@@ -9,7 +9,9 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use anyhow::{Context, Result};
 use lfd_appearance::cnn::PatchNet;
 use lfd_demos::{DemoInfo, Library, Source};
+use lfd_robot::camera::CameraFrame;
 use lfd_robot::motion::LineParams;
+use lfd_robot::scene::knot::crossing_configuration;
 use lfd_robot::scene::rope::{Outcome, RopeStep};
 use lfd_robot::scene::{Task, generate};
 use lfd_robot::script::{CarryHeights, perform, plan, reachable_yaw};
@@ -56,26 +58,97 @@ pub fn demonstrate(
         Err(lfd_robot::RobotError::Scene(why)) => return Ok(Attempt::Skipped(why)),
         Err(e) => return Err(e.into()),
     };
+    let origin = SceneOrigin {
+        id: format!("rope-step{}-seed{seed}", step.number()),
+        origin: Some(format!("rope:{}:{seed}", step.number())),
+        about: format!("scene seed {seed}"),
+    };
+    demonstrate_here(sim, library, model, step, &scene.frame, table, &origin)
+}
+
+/// Demonstrates the three steps one after the other on the straight rope of `seed`, each
+/// from the rope the carry before it left, as a teleoperator records a whole knot split
+/// into steps. The chain ends at the first step that is not kept; the attempts of the
+/// steps tried come back in order.
+///
+/// # Errors
+/// As [`demonstrate`].
+pub fn demonstrate_chain(
+    sim: &mut impl Simulator,
+    library: &Library,
+    model: &PatchNet,
+    seed: u64,
+    table: &Table,
+) -> Result<Vec<(RopeStep, Attempt)>> {
+    sim.reset()?;
+    let first = RopeStep::NoCrossing;
+    let mut frame = match generate(sim, Task::Rope, &first.number().to_string(), seed, table) {
+        Ok(scene) => scene.frame,
+        Err(lfd_robot::RobotError::Scene(why)) => return Ok(vec![(first, Attempt::Skipped(why))]),
+        Err(e) => return Err(e.into()),
+    };
+    let mut attempts = Vec::new();
+    for step in RopeStep::ALL {
+        let origin = SceneOrigin {
+            id: format!("rope-step{}-chain{seed}", step.number()),
+            // The rope is what the scripted steps before made of a generated one: no
+            // generator lays it out again.
+            origin: None,
+            about: format!("the rope that the scripted steps before it made of scene seed {seed}"),
+        };
+        let attempt = demonstrate_here(sim, library, model, step, &frame, table, &origin)?;
+        let kept = matches!(attempt, Attempt::Kept(..));
+        attempts.push((step, attempt));
+        if !kept {
+            break;
+        }
+        frame = sim.capture()?;
+    }
+    Ok(attempts)
+}
+
+/// What a demo says of the scene it was recorded in.
+struct SceneOrigin {
+    id: String,
+    origin: Option<String>,
+    about: String,
+}
+
+/// Plans the scripted carry of `step` on the rope in `sim` now, seen in `frame`, and
+/// performs it while recording; the demo is kept when the outcome is right.
+fn demonstrate_here(
+    sim: &mut impl Simulator,
+    library: &Library,
+    model: &PatchNet,
+    step: RopeStep,
+    frame: &CameraFrame,
+    table: &Table,
+    origin: &SceneOrigin,
+) -> Result<Attempt> {
     let line = sim.rope_centre_line()?.context("the scene has no rope")?;
     let heights = CarryHeights::of(step);
     let line_params = LineParams::default();
-    let Some(carry) =
-        plan(step, &line).into_iter().find(|c| reachable_yaw(sim, c, table, &heights, &line_params.ik).is_some())
+    let planned = plan(step, &line);
+    if planned.is_empty() {
+        let pattern = crossing_configuration(&line).pattern();
+        return Ok(Attempt::Skipped(format!("the planner finds no carry for this rope (`{pattern}`)")));
+    }
+    let Some(carry) = planned.into_iter().find(|c| reachable_yaw(sim, c, table, &heights, &line_params.ik).is_some())
     else {
         return Ok(Attempt::Skipped("no carry of this rope is in reach".into()));
     };
-    let labelled = label_frame(&scene.frame, table, model)?;
+    let labelled = label_frame(frame, table, model)?;
     let created_unix_ns = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
     let info = DemoInfo {
-        id: format!("rope-step{}-seed{seed}", step.number()),
+        id: origin.id.clone(),
         task: ROPE_TASK.into(),
         step: step.number().to_string(),
         created_unix_ns,
         source: Source::Scripted,
-        notes: format!("scripted carry with the {} arm from scene seed {seed}", carry.arm.name()),
-        origin: Some(format!("rope:{}:{seed}", step.number())),
+        notes: format!("scripted carry with the {} arm on {}", carry.arm.name(), origin.about),
+        origin: origin.origin.clone(),
     };
-    let writer = library.record(info, demo_scene(&scene.frame, &labelled), &arm_specs(sim.pr2()))?;
+    let writer = library.record(info, demo_scene(frame, &labelled), &arm_specs(sim.pr2()))?;
     let mut recorded = Observed::new(sim, SAMPLE_HZ, Recorder::new(writer));
     let performed = perform(&mut recorded, &carry, table, &heights, &line_params)
         .and_then(|_| recorded.step((SETTLE_SECS / recorded.time_step_secs()) as usize));
