@@ -285,5 +285,8 @@ fn transfer_refuses_what_it_cannot_do() {
     let message = text(&o);
     assert!(message.contains("transferring demo `out-of-reach`: nothing was executed"), "{message}");
     assert!(message.contains("is unreachable"), "{message}");
+    // Every arm and grasp was tried, pointing down and then tilted for reach.
+    assert!(message.contains("with the right arm, segment"), "{message}");
+    assert!(message.contains("with the right arm (tilted for reach), segment"), "{message}");
     assert_eq!(snapshot(&high), before, "a refused transfer changed the library");
 }

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use crate::error::RobotError;
 use crate::kinematics::{IkParams, solve_ik};
@@ -159,6 +159,40 @@ pub fn turned_gripper(world_from_tool: &Isometry3<f64>) -> Isometry3<f64> {
     world_from_tool * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
 }
 
+/// `world_from_tool` tilted by `angle` about the horizontal axis across the line from
+/// `shoulder` to the tool, the fingertips away from the shoulder and the tool point where
+/// it was: the wrist comes back towards the shoulder (by `0.18 sin(angle)` m on the PR2),
+/// so a gripper that points down reaches farther across the table. A tool straight
+/// above or below the shoulder is returned as it is.
+#[must_use]
+pub fn tilted_gripper(world_from_tool: &Isometry3<f64>, shoulder: &Point3<f64>, angle: f64) -> Isometry3<f64> {
+    let out = world_from_tool.translation.vector - shoulder.coords;
+    let Some(across) = Unit::try_new(Vector3::z().cross(&Vector3::new(out.x, out.y, 0.0)), 1e-9) else {
+        return *world_from_tool;
+    };
+    Isometry3::from_parts(
+        world_from_tool.translation,
+        UnitQuaternion::from_axis_angle(&across, -angle) * world_from_tool.rotation,
+    )
+}
+
+/// Tool poses at least this far from the shoulder, horizontally, are tilted for reach,
+/// metres: pointing down, the tool reaches 0.79-0.81 m from the shoulder pan.
+pub const TILT_FROM_M: f64 = 0.70;
+/// ... by an angle that grows linearly to [`TILT_MAX_RAD`] at this distance, metres.
+pub const TILT_FULL_M: f64 = 0.90;
+/// The largest tilt: 45° draws the wrist 13 cm back.
+pub const TILT_MAX_RAD: f64 = std::f64::consts::FRAC_PI_4;
+
+/// `pose` tilted ([`tilted_gripper`]) by an angle that depends only on how far it lies
+/// from `shoulder`, so that along a path the tilt varies as smoothly as the path.
+#[must_use]
+pub fn tilted_for_reach(pose: &Isometry3<f64>, shoulder: &Point3<f64>) -> Isometry3<f64> {
+    let reach = (pose.translation.vector - shoulder.coords).xy().norm();
+    let angle = TILT_MAX_RAD * ((reach - TILT_FROM_M) / (TILT_FULL_M - TILT_FROM_M)).clamp(0.0, 1.0);
+    tilted_gripper(pose, shoulder, angle)
+}
+
 /// Movable joints of a PR2 arm, shoulder pan to wrist roll.
 pub const ARM_JOINTS: usize = 7;
 
@@ -265,6 +299,14 @@ impl Pr2 {
     #[must_use]
     pub fn base_from_torso(&self, torso_m: f64) -> Isometry3<f64> {
         self.torso.forward(&[torso_m])
+    }
+
+    /// Where the arm's first joint (the shoulder pan) is in the base frame, at a torso
+    /// height.
+    #[must_use]
+    pub fn shoulder(&self, arm: Arm, torso_m: f64) -> Point3<f64> {
+        let first = self.arm(arm).joints.first().map_or_else(Isometry3::identity, |j| j.previous_from_joint);
+        self.base_from_torso(torso_m) * Point3::from(first.translation.vector)
     }
 
     /// `base_footprint_from_tool` of an arm at a torso height and arm joint positions.

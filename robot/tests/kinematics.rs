@@ -4,9 +4,11 @@
 use std::path::Path;
 
 use lfd_robot::kinematics::random_configuration;
-use lfd_robot::pr2::{Arm, Pr2};
+use lfd_robot::pr2::{
+    Arm, Pr2, TILT_FROM_M, TILT_FULL_M, TILT_MAX_RAD, pointing_down, tilted_for_reach, tilted_gripper,
+};
 use lfd_robot::{IkParams, RobotError, solve_ik};
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -94,6 +96,47 @@ fn ik_refuses_bad_seeds_and_unreachable_targets_with_the_numbers() {
     let params = IkParams { restarts: 3, ..IkParams::default() };
     let err = solve_ik(chain, &behind, &[0.0; 7], &params).unwrap_err();
     assert!(matches!(err, RobotError::NotConverged { position_error_m, .. } if position_error_m > 1e-3), "{err}");
+}
+
+#[test]
+fn a_tilted_gripper_reaches_across_the_table_where_one_pointing_down_does_not() {
+    let pr2 = Pr2::builtin().unwrap();
+    let torso = 0.2;
+    let shoulder = pr2.shoulder(Arm::Left, torso);
+    assert!((shoulder.y - 0.188).abs() < 1e-6 && shoulder.z > 0.9, "{shoulder}");
+    let down = Isometry3::from_parts(Translation3::new(0.82, 0.25, 0.80), pointing_down());
+    let tilted = tilted_gripper(&down, &shoulder, 0.7);
+    // The tool point stays; its approach axis (tool x) leans 0.7 rad from straight down,
+    // away from the shoulder.
+    assert!((tilted.translation.vector - down.translation.vector).norm() < 1e-12);
+    let approach = tilted.rotation * Vector3::x();
+    let out = (down.translation.vector - shoulder.coords).xy().normalize();
+    assert!((approach.z + 0.7_f64.cos()).abs() < 1e-12, "{approach}");
+    assert!((approach.xy() - out * 0.7_f64.sin()).norm() < 1e-12, "{approach}");
+    let seed = pr2.home_configuration(Arm::Left, torso).unwrap();
+    let solve = |pose: &Isometry3<f64>| {
+        solve_ik(pr2.arm(Arm::Left), &(pr2.base_from_torso(torso).inverse() * pose), &seed, &IkParams::default())
+    };
+    assert!(solve(&down).is_err(), "pointing down, 0.82 m out is beyond the arm");
+    assert!(solve(&tilted).is_ok(), "tilted, it is within reach");
+}
+
+#[test]
+fn poses_tilt_for_reach_with_their_distance_from_the_shoulder_and_no_more_than_the_most() {
+    let shoulder = Point3::new(-0.05, 0.19, 0.95);
+    let lean = |x: f64| {
+        let pose = Isometry3::from_parts(Translation3::new(x, 0.19, 0.75), pointing_down());
+        let tilted = tilted_for_reach(&pose, &shoulder);
+        assert!((pose.translation.vector - tilted.translation.vector).norm() < 1e-12);
+        (tilted.rotation * Vector3::x()).angle(&-Vector3::z())
+    };
+    // Within TILT_FROM_M of the shoulder (x < 0.65 m here) poses point straight down;
+    // then the lean grows with the distance up to TILT_MAX_RAD, which it keeps.
+    assert!(lean(0.5) < 1e-9 && lean(0.6) < 1e-9);
+    let between = |x: f64| TILT_MAX_RAD * (x + 0.05 - TILT_FROM_M) / (TILT_FULL_M - TILT_FROM_M);
+    assert!((lean(0.7) - between(0.7)).abs() < 1e-9, "{}", lean(0.7));
+    assert!((lean(0.8) - between(0.8)).abs() < 1e-9, "{}", lean(0.8));
+    assert!((lean(0.9) - TILT_MAX_RAD).abs() < 1e-9 && (lean(1.2) - TILT_MAX_RAD).abs() < 1e-9);
 }
 
 proptest! {

@@ -11,7 +11,7 @@ use lfd_registration::Tps;
 use lfd_registration::warp::warp_pose_on_plane;
 use lfd_robot::RobotError;
 use lfd_robot::motion::{GripperEvent, JointTrajectory, follow_poses, smooth_times};
-use lfd_robot::pr2::{Arm, turned_gripper};
+use lfd_robot::pr2::{Arm, tilted_for_reach, turned_gripper};
 use lfd_robot::sim::Simulator;
 use nalgebra::{Isometry3, Matrix4, Translation3, UnitQuaternion, Vector3};
 
@@ -48,7 +48,9 @@ const STILL_RAD: f64 = 0.01;
 /// a table whose top is at `table_top_m`: each moving arm's manipulation (its samples
 /// near the table, with the gripper events among them) is warped and solved by IK, with a
 /// lead-in from the arm's joints now. A demo that moves one arm is performed by the other
-/// when the warped poses are out of the demo arm's reach.
+/// when the warped poses are out of the demo arm's reach, and when neither reaches them
+/// as warped, with the gripper turned half way round, or with either tilted for reach
+/// ([`tilted_for_reach`]), the demo is refused.
 ///
 /// # Errors
 /// A warped pose the arm cannot reach (named by segment, time and position) or that
@@ -97,9 +99,21 @@ pub fn plan(sim: &impl Simulator, demo: &Demo, f: &Tps, table_top_m: f64, config
         // And the fingers are alike: the gripper may close turned half way round.
         let arms_to_try = if moving.len() == 1 { vec![arm, arm.other()] } else { vec![arm] };
         let turned: Vec<Isometry3<f64>> = warped.iter().map(turned_gripper).collect();
+        // Last, the same poses tilted where they lie far from the arm's shoulder.
+        let tilted: Vec<(Arm, Vec<Isometry3<f64>>)> = arms_to_try
+            .iter()
+            .flat_map(|&a| {
+                let shoulder = sim.pr2().shoulder(a, sim.torso_m());
+                [&warped, &turned].map(|poses| (a, poses.iter().map(|p| tilted_for_reach(p, &shoulder)).collect()))
+            })
+            .collect();
+        let variants = arms_to_try
+            .iter()
+            .flat_map(|&a| [(a, &warped, ""), (a, &turned, "")])
+            .chain(tilted.iter().map(|(a, poses)| (*a, poses, " (tilted for reach)")));
         let mut solved = None;
         let mut refusals = Vec::new();
-        for (by, poses) in arms_to_try.iter().flat_map(|&a| [(a, &warped), (a, &turned)]) {
+        for (by, poses, how) in variants {
             let start = sim.arm_joints(by)?;
             match follow_poses(sim, by, &start, poses, false, ik) {
                 Ok(joints) => {
@@ -114,7 +128,7 @@ pub fn plan(sim: &impl Simulator, demo: &Demo, f: &Tps, table_top_m: f64, config
                         "is unreachable"
                     };
                     refusals.push(format!(
-                        "{} arm, {}, t = {:.2} s: warped tool pose at ({:.3}, {:.3}, {:.3}) m {what}: {e}",
+                        "{} arm{how}, {}, t = {:.2} s: warped tool pose at ({:.3}, {:.3}, {:.3}) m {what}: {e}",
                         by.name(),
                         segment_at(sample.time_ns),
                         sample.time_ns as f64 * 1e-9,
