@@ -190,8 +190,8 @@ fn chained_demonstrations_record_each_step_from_the_rope_the_step_before_left() 
             }
         }
     }
-    // The kept steps, and nothing else, are in the library, said to come from a chain:
-    // no generator lays their rope out again.
+    // The kept steps, and nothing else, are in the library. Step 1 starts from the
+    // generated scene of its seed; no generator lays out the rope of a later step again.
     let (entries, unreadable) = Library::new(&library).entries().expect("the library");
     assert!(unreadable.is_empty());
     let mut ids: Vec<String> = entries.iter().map(|e| e.info.id.clone()).collect();
@@ -199,9 +199,14 @@ fn chained_demonstrations_record_each_step_from_the_rope_the_step_before_left() 
     kept_ids.sort();
     assert_eq!(ids, kept_ids, "{out}");
     for e in &entries {
-        assert_eq!(e.info.origin, None, "{}", e.info.id);
-        assert!(e.info.notes.contains("the scripted steps before it"), "{}", e.info.notes);
         assert_eq!(Some(e.info.step.as_str()), e.info.id.strip_prefix("rope-step").and_then(|r| r.get(..1)));
+        let seed = e.info.id.rsplit("chain").next().unwrap_or_default();
+        if e.info.step == "1" {
+            assert_eq!(e.info.origin, Some(format!("rope:1:{seed}")), "{}", e.info.id);
+        } else {
+            assert_eq!(e.info.origin, None, "{}", e.info.id);
+            assert!(e.info.notes.contains("the scripted steps before it"), "{}", e.info.notes);
+        }
     }
     for n in 1..=3 {
         let count = kept_ids.iter().filter(|id| id.starts_with(&format!("rope-step{n}-"))).count();

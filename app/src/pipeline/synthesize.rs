@@ -89,12 +89,21 @@ pub fn demonstrate_chain(
     };
     let mut attempts = Vec::new();
     for step in RopeStep::ALL {
-        let origin = SceneOrigin {
-            id: format!("rope-step{}-chain{seed}", step.number()),
+        let id = format!("rope-step{}-chain{seed}", step.number());
+        let origin = if step == first {
+            SceneOrigin {
+                id,
+                origin: Some(format!("rope:{}:{seed}", first.number())),
+                about: format!("scene seed {seed}"),
+            }
+        } else {
             // The rope is what the scripted steps before made of a generated one: no
             // generator lays it out again.
-            origin: None,
-            about: format!("the rope that the scripted steps before it made of scene seed {seed}"),
+            SceneOrigin {
+                id,
+                origin: None,
+                about: format!("the rope that the scripted steps before it made of scene seed {seed}"),
+            }
         };
         let attempt = demonstrate_here(sim, library, model, step, &frame, table, &origin)?;
         let kept = matches!(attempt, Attempt::Kept(..));
