@@ -108,9 +108,8 @@ impl Default for Workspace {
 /// A fit in the solver's terms, kept for the registration loop.
 #[derive(Debug, Clone)]
 pub(crate) struct Solution {
-    /// Kernel coefficients `a` (N×3).
-    pub a: Mat<f64>,
-    /// `z` with `a = Q_2 z` ((N-rank)×3), for the bending cost.
+    /// `z` with the kernel coefficients `a = Q_2 z` ((N-rank)×3): the bending cost,
+    /// `f(x_i)` and the spline all follow from it.
     pub z: Mat<f64>,
     /// `B^T`.
     pub linear: Matrix3<f64>,
@@ -300,11 +299,7 @@ impl TpsBasis {
         let mut z = zf.subcols(0, 3).to_owned();
         let nu = Mat::from_fn(r, 3, |i, j| nu[(i, j)]);
         matmul(z.as_mut(), zf.subcols(3, r), nu.as_ref(), 1.0, true);
-        let mut a = Mat::<f64>::zeros(n, 3);
-        a.submatrix_mut(r, 0, m, 3).copy_from(&z);
-        self.q.apply_q(&mut a);
         Ok(Solution {
-            a,
             z,
             linear: Matrix3::from_fn(|i, j| sol[(1 + j, i)]),
             translation: Vector3::new(sol[(0, 0)], sol[(0, 1)], sol[(0, 2)]),
@@ -369,10 +364,15 @@ impl TpsBasis {
         (0..3).map(|d| (0..m).map(|i| z[(i, d)] * kz[(i, d)]).sum::<f64>()).sum()
     }
 
+    /// The spline of `sol`, with its kernel coefficients `a = Q_2 z`.
     pub(crate) fn to_tps(&self, sol: &Solution) -> Tps {
+        let (n, r) = (self.len(), self.rank);
+        let mut a = Mat::<f64>::zeros(n, 3);
+        a.submatrix_mut(r, 0, n - r, 3).copy_from(&sol.z);
+        self.q.apply_q(&mut a);
         Tps {
             control_points: self.points.clone(),
-            coefficients: (0..self.len()).map(|i| [sol.a[(i, 0)], sol.a[(i, 1)], sol.a[(i, 2)]]).collect(),
+            coefficients: (0..n).map(|i| [a[(i, 0)], a[(i, 1)], a[(i, 2)]]).collect(),
             linear: sol.linear,
             translation: sol.translation,
         }

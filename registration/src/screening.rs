@@ -5,7 +5,8 @@
 //! annealing schedule. One tridiagonal form `K^22 = Q T Q^T` per point set serves every
 //! level: `(K^22 + lambda I)^-1 = Q (T + lambda I)^-1 Q^T`, a tridiagonal solve between
 //! two products with `Q` (merged with the affine QR's `Q_2`, see [`Screening`]); the
-//! dense system of the side conditions is computed once per level. The weights of paper eq. 6 enter through the majorisation
+//! dense system of the side conditions is computed once per level. The weights of
+//! paper eq. 6 enter through the majorisation
 //! `w |f - ybar|^2 <= |f - (w ybar + (1 - w) f_prev)|^2 + const` (for `w <= 1`): an
 //! unweighted fit to the blended targets never increases the weighted objective, so
 //! two such steps per annealing level stand in for the weighted fit.
