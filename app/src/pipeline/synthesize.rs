@@ -58,11 +58,7 @@ pub fn demonstrate(
         Err(lfd_robot::RobotError::Scene(why)) => return Ok(Attempt::Skipped(why)),
         Err(e) => return Err(e.into()),
     };
-    let origin = SceneOrigin {
-        id: format!("rope-step{}-seed{seed}", step.number()),
-        origin: Some(format!("rope:{}:{seed}", step.number())),
-        about: format!("scene seed {seed}"),
-    };
+    let origin = SceneOrigin::generated(format!("rope-step{}-seed{seed}", step.number()), step, seed);
     demonstrate_here(sim, library, model, step, &scene.frame, table, &origin)
 }
 
@@ -91,11 +87,7 @@ pub fn demonstrate_chain(
     for step in RopeStep::ALL {
         let id = format!("rope-step{}-chain{seed}", step.number());
         let origin = if step == first {
-            SceneOrigin {
-                id,
-                origin: Some(format!("rope:{}:{seed}", first.number())),
-                about: format!("scene seed {seed}"),
-            }
+            SceneOrigin::generated(id, step, seed)
         } else {
             // The rope is what the scripted steps before made of a generated one: no
             // generator lays it out again.
@@ -121,6 +113,13 @@ struct SceneOrigin {
     id: String,
     origin: Option<String>,
     about: String,
+}
+
+impl SceneOrigin {
+    /// The generated scene of `step` from `seed`, for the demo `id`.
+    fn generated(id: String, step: RopeStep, seed: u64) -> Self {
+        Self { id, origin: Some(format!("rope:{}:{seed}", step.number())), about: format!("scene seed {seed}") }
+    }
 }
 
 /// Plans the scripted carry of `step` on the rope in `sim` now, seen in `frame`, and
