@@ -77,13 +77,18 @@ impl CarryHeights {
 
 /// Lateral distance of the detour past the crossed strand, metres.
 const OUTSIDE_M: f64 = 0.09;
-/// How far beyond the crossed strand the carried point is laid down, metres. Step 2 on
+/// Step 2: how far beyond the crossed strand the carried end is laid down, metres. On
 /// the scenes of seeds 5000-5019 and 6000-6019: 29 of 31 performed carries right at
-/// 5 cm, 17 of 31 at 7 cm, none of 15 at 11 cm (seeds 5000-5019 only); step 1 is alike
-/// at 5 and 7 cm (13 of 15 and 12 of 14, seeds 5000-5019).
+/// 5 cm, 17 of 31 at 7 cm, none of 15 at 11 cm (seeds 5000-5019 only).
 const BEYOND_M: f64 = 0.05;
 /// Step 1: arc length from the carried end to where it crosses the rope, metres.
 const LOOP_LENGTH_M: f64 = 0.45;
+/// Step 1: how far beyond the crossed strand the end is laid down, metres. The scripted
+/// carry is alike at 5 and 7 cm (13 of 15 and 12 of 14 right, seeds 5000-5019), but a
+/// warped one lays the end a few centimetres off, and the end laid short of the strand
+/// makes no loop: transferred onto seeds 1-50 from a library of 10, 39 came out right
+/// with demos laid 5 cm beyond, 44 with demos laid 8 cm beyond.
+const LOOP_BEYOND_M: f64 = 0.08;
 /// Points closer than this (arc length) to a crossing are not aimed at, metres.
 const CLEAR_OF_CROSSING_M: f64 = 0.08;
 
@@ -164,7 +169,7 @@ fn loop_carries(line: &[Point3<f64>]) -> Vec<Carry> {
         for side in [1.0, -1.0] {
             let n = normal * side;
             let (e, at) = (xy(&line[end]), xy(&line[a]));
-            let path = vec![e + n * OUTSIDE_M, at + n * OUTSIDE_M, at - n * BEYOND_M];
+            let path = vec![e + n * OUTSIDE_M, at + n * OUTSIDE_M, at - n * LOOP_BEYOND_M];
             out.push(carry_of(line, end, path));
         }
     }
@@ -475,9 +480,9 @@ mod tests {
                 assert_eq!(knot_determinant(&laid), 3, "seed {seed}");
             }
         }
-        // Most of the others have no carry whose new crossing lies clear of the end and of
-        // the crossing next to it: 7 of these 20 have one.
-        assert!(planned >= 6, "only {planned} of 20 ropes have a step-3 carry");
+        // The others have no carry whose new crossing lies clear of the end and of the
+        // crossing next to it: 11 of these 20 have one.
+        assert!(planned >= 10, "only {planned} of 20 ropes have a step-3 carry");
         // Nothing to do on a rope that is already knotted, or on the start of another step.
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         assert!(plan(RopeStep::ReadyToPull, &overhand_knot(&spec, &table, &mut rng).unwrap()).is_empty());

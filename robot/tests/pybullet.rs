@@ -163,9 +163,9 @@ fn scripted_carries_make_a_loop_lay_the_end_over_it_and_knot_the_rope() {
     let line = LineParams::default();
     // Steps 1 and 2 get 8 scenes each and must be right in 4 of 5 performed carries;
     // step 3, whose strand has to land on a tail of a few centimetres, gets 24 and must be
-    // right in 1 of 6 (2 of the 8 it performs are).
+    // right in 1 of 3 (5 of the 11 it performs are).
     for (step, scenes, (right, of)) in
-        [(RopeStep::NoCrossing, 8, (4, 5)), (RopeStep::Loop, 8, (4, 5)), (RopeStep::ReadyToPull, 24, (1, 6))]
+        [(RopeStep::NoCrossing, 8, (4, 5)), (RopeStep::Loop, 8, (4, 5)), (RopeStep::ReadyToPull, 24, (1, 3))]
     {
         let heights = CarryHeights::of(step);
         let (mut performed, mut succeeded) = (0_usize, 0_usize);
