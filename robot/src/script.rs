@@ -27,6 +27,11 @@ use crate::scene::rope::{RopeStep, WORKSPACE_M, overhand};
 use crate::sim::{Held, Simulator, Table};
 use crate::teleop::{MotionParams, close_gripper, home, move_tool, open_gripper, solve_tool_ik};
 
+/// Revision of the scripted demonstrator, raised with every change that makes it record
+/// other demos (its carries, or the scenes of its steps), so that caches of its demos are
+/// made anew.
+pub const REVISION: u32 = 2;
+
 /// One carry of a rope point.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Carry {

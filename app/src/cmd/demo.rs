@@ -10,6 +10,7 @@ use lfd_appearance::cnn::PatchNet;
 use lfd_demos::Library;
 use lfd_robot::pr2::Pr2;
 use lfd_robot::scene::rope::RopeStep;
+use lfd_robot::script;
 use lfd_robot::sim::WorldConfig;
 use lfd_robot::sim::pybullet::PyBullet;
 
@@ -23,8 +24,9 @@ use crate::pipeline::viz::{Sink, Viz};
 /// Arguments of `lfd demo`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The demo library (made on first use). Default: $LFD_CACHE/demo-library-CRC, else
-    /// ~/.cache/lfd/demo-library-CRC, CRC naming the shipped model that labels its demos.
+    /// The demo library (made on first use). Default: $LFD_CACHE/demo-library-CRC-rN,
+    /// else ~/.cache/lfd/demo-library-CRC-rN, CRC naming the shipped model that labels its
+    /// demos and N the revision of the scripted demonstrator that performed them.
     #[arg(long)]
     pub library: Option<PathBuf>,
     /// Demos per step in a new library.
@@ -52,13 +54,14 @@ pub fn cache_dir() -> PathBuf {
 }
 
 /// The default demo library. Its demos carry the labels of the model that was shipped
-/// when they were made, so each model has its own: a new model makes a new library.
+/// when they were made and the carries of the scripted demonstrator of the time, so each
+/// model and each [`script::REVISION`] has its own: either new makes a new library.
 ///
 /// # Errors
 /// A model file that cannot be read.
 fn default_library() -> Result<PathBuf> {
     let weights = std::fs::read(ROPE_MODEL).with_context(|| format!("reading the shipped model {ROPE_MODEL}"))?;
-    Ok(cache_dir().join(format!("demo-library-{:08x}", crc32fast::hash(&weights))))
+    Ok(cache_dir().join(format!("demo-library-{:08x}-r{}", crc32fast::hash(&weights), script::REVISION)))
 }
 
 /// Runs `lfd demo`.
