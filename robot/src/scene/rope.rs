@@ -82,11 +82,11 @@ impl RopeStep {
         match self {
             RopeStep::NoCrossing => None,
             RopeStep::Loop => Some((start, rng.random_range(7.0..7.8))),
-            // The free end 0.28-0.4 past the crossing at 8.10: a tail of 4.5-6.5 cm beyond
-            // it inside the last lobe, room for the lobe's strand to be laid across, and the
-            // end at least 2 cm from the strand it is to pass under. The scripted carry on
-            // seeds 1-50 was planned on 26 and right on 15; with the end at 8.3-8.45 (tails
-            // of 3-5.5 cm) on 17 and 8, at 8.42-8.54 on 24 and 9.
+            // The free end 0.28-0.4 past the crossing at 8.10: a tail of 4-7 cm beyond it
+            // inside the last lobe, room for the lobe's strand to be laid across, and the end
+            // at least 2 cm from the strand it is to pass under. The scripted carry on seeds
+            // 1-50 was planned on 26 and right on 15; with the end at 8.3-8.45 (tails of
+            // 3-6 cm) on 17 and 8, at 8.42-8.54 on 24 and 9.
             RopeStep::ReadyToPull => Some((start, rng.random_range(8.38..8.5))),
         }
     }
