@@ -121,10 +121,12 @@ const PAD_HALF_THICKNESS_M: f64 = 0.0045;
 /// The finger joints' upper limit, radians.
 pub const MAX_FINGER_ANGLE_RAD: f64 = 0.548;
 
-/// The gripper opening (gap between the finger pads) at finger joint angle `angle`.
+/// The gripper opening (gap between the finger pads) at finger joint angle `angle`; no
+/// gap where the pads meet, which the simulated joints, squeezed shut, overshoot by a
+/// few milliradians.
 #[must_use]
 pub fn opening_for_finger_angle(angle: f64) -> f64 {
-    2.0 * (PAD_RADIUS_M * (angle + PAD_ANGLE_OFFSET_RAD).sin() - PAD_HALF_THICKNESS_M)
+    (2.0 * (PAD_RADIUS_M * (angle + PAD_ANGLE_OFFSET_RAD).sin() - PAD_HALF_THICKNESS_M)).max(0.0)
 }
 
 /// The finger joint angle for a gripper opening, clamped to the joints' range; inverse of
@@ -344,4 +346,20 @@ impl Pr2 {
 /// A stable 64-bit hash for naming cache files (FNV-1a).
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_opening_and_the_finger_angle_are_inverse_and_never_negative() {
+        for opening in [0.001, 0.015, 0.05, max_opening_m()] {
+            assert!((opening_for_finger_angle(finger_angle_for_opening(opening)) - opening).abs() < 1e-9);
+        }
+        // Squeezed shut, the joints overshoot their lower limit: the pads meet, no less.
+        let shut = opening_for_finger_angle(-0.01);
+        assert!(shut.abs() < 1e-12, "an opening of {shut} m");
+        assert!(opening_for_finger_angle(0.0) > 0.0);
+    }
 }
