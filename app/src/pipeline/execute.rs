@@ -47,7 +47,8 @@ const STILL_RAD: f64 = 0.01;
 /// Plans the transfer of `demo` by the warp `f` for the robot as it stands in `sim`, over
 /// a table whose top is at `table_top_m`: each moving arm's manipulation (its samples
 /// near the table, with the gripper events among them) is warped and solved by IK, with a
-/// lead-in from the arm's joints now. A demo that moves one arm is performed by the other
+/// lead-in from the arm's joints now, and timed on one clock with the other arm's (as far
+/// apart as in the demo). A demo that moves one arm is performed by the other
 /// when the warped poses are out of the demo arm's reach, and when neither reaches them
 /// as warped, with the gripper turned half way round, or with either tilted for reach
 /// ([`tilted_for_reach`]), the demo is refused.
@@ -73,19 +74,23 @@ pub fn plan(sim: &impl Simulator, demo: &Demo, f: &Tps, table_top_m: f64, config
             moving.push((arm, trajectory));
         }
     }
+    // Each arm's manipulation: from its first to its last sample near the table. The
+    // moves from and back to the arm's rest are free-space motions, planned, not warped.
+    let near = |s: &lfd_demos::ArmSample| s.world_from_tool.translation[2] < table_top_m + config.manipulation_height_m;
+    let manipulations: Vec<(Arm, &ArmTrajectory, &[lfd_demos::ArmSample])> = moving
+        .iter()
+        .filter_map(|&(arm, trajectory)| {
+            let first = trajectory.samples.iter().position(near)?;
+            let last = trajectory.samples.iter().rposition(near)?;
+            Some((arm, trajectory, &trajectory.samples[first..=last]))
+        })
+        .collect();
+    // One clock for all the arms, from the first arm's manipulation: arms that work
+    // together in the demo keep pace in the transfer.
+    let t0 = manipulations.iter().map(|(_, _, samples)| samples[0].time_ns).min().unwrap_or(0);
     let mut arms = Vec::new();
-    let mut trajectories = Vec::new();
-    for &(arm, trajectory) in &moving {
-        // The manipulation: from the first to the last sample near the table. The moves
-        // from and back to the arm's rest are free-space motions, planned, not warped.
-        let near =
-            |s: &lfd_demos::ArmSample| s.world_from_tool.translation[2] < table_top_m + config.manipulation_height_m;
-        let (Some(first), Some(last)) =
-            (trajectory.samples.iter().position(near), trajectory.samples.iter().rposition(near))
-        else {
-            continue;
-        };
-        let samples = &trajectory.samples[first..=last];
+    let mut solved_arms = Vec::new();
+    for &(arm, trajectory, samples) in &manipulations {
         let demo_poses: Vec<Isometry3<f64>> = samples.iter().map(|s| isometry(&s.world_from_tool)).collect();
         let warped = demo_poses
             .iter()
@@ -140,27 +145,41 @@ pub fn plan(sim: &impl Simulator, demo: &Demo, f: &Tps, table_top_m: f64, config
             }
         }
         let Some((by, start, joints, warped)) = solved else { bail!("{}", refusals.join("; and with the ")) };
-        let limits = sim.pr2().arm(by).velocity_limits();
-        let lead_in = smooth_times(&start, &joints[..1], &limits, config.max_speed_fraction, config.lead_in_secs)[0];
-        let (t0, t_end) = (samples[0].time_ns, samples[samples.len() - 1].time_ns);
-        let demo_times: Vec<f64> = samples.iter().map(|s| (s.time_ns - t0) as f64 * 1e-9).collect();
-        let mut times_secs = vec![0.0];
-        times_secs.extend(demo_times.iter().map(|t| lead_in + t));
-        let mut all = vec![start];
-        all.extend(joints);
-        // Gripper events of the manipulation; any at the rest are not part of it.
-        let events = gripper_events(trajectory)
-            .into_iter()
-            .filter(|(t, _)| (t0..=t_end).contains(t))
-            .map(|(t, e)| (lead_in + (t - t0) as f64 * 1e-9, e))
-            .collect();
-        trajectories.push(JointTrajectory { arm: by, times_secs, joints: all, events });
+        solved_arms.push((by, trajectory, samples, start, joints));
         arms.push(WarpedArm { arm: by, demo: demo_poses, warped });
     }
-    if trajectories.is_empty() {
+    if solved_arms.is_empty() {
         bail!("demo `{}`: no arm moves", demo.info.id);
     }
-    let slowdown = slow_down(sim, &mut trajectories, config.max_speed_fraction);
+    // The lead-in gives every arm time to reach its first pose; the demo's clock runs
+    // from its end.
+    let lead_in = solved_arms
+        .iter()
+        .map(|(by, _, samples, start, joints)| {
+            let limits = sim.pr2().arm(*by).velocity_limits();
+            let own = smooth_times(start, &joints[..1], &limits, config.max_speed_fraction, config.lead_in_secs)[0];
+            own - (samples[0].time_ns - t0) as f64 * 1e-9
+        })
+        .fold(config.lead_in_secs, f64::max);
+    let seconds = |ns: u64| lead_in + (ns - t0) as f64 * 1e-9;
+    let mut trajectories: Vec<JointTrajectory> = solved_arms
+        .into_iter()
+        .map(|(by, trajectory, samples, start, joints)| {
+            let mut times_secs = vec![0.0];
+            times_secs.extend(samples.iter().map(|s| seconds(s.time_ns)));
+            let mut all = vec![start];
+            all.extend(joints);
+            // Gripper events of the manipulation; any at the rest are not part of it.
+            let span = samples[0].time_ns..=samples[samples.len() - 1].time_ns;
+            let events = gripper_events(trajectory)
+                .into_iter()
+                .filter(|(t, _)| span.contains(t))
+                .map(|(t, e)| (seconds(t), e))
+                .collect();
+            JointTrajectory { arm: by, times_secs, joints: all, events }
+        })
+        .collect();
+    let slowdown = slow_down(sim, &mut trajectories, config.max_speed_fraction, lead_in);
     Ok(Plan { arms, trajectories, slowdown })
 }
 
@@ -188,16 +207,16 @@ pub fn recorded(demo: &Demo) -> Result<Vec<JointTrajectory>> {
         .collect()
 }
 
-/// Stretches every trajectory's time after its lead-in by one factor so that no joint
-/// exceeds `max_fraction` of its velocity limit; returns the factor (at least 1).
-fn slow_down(sim: &impl Simulator, trajectories: &mut [JointTrajectory], max_fraction: f64) -> f64 {
+/// Stretches every trajectory's time after the lead-in (`lead_in_secs`) by one factor so
+/// that no joint exceeds `max_fraction` of its velocity limit; returns the factor (at
+/// least 1).
+fn slow_down(sim: &impl Simulator, trajectories: &mut [JointTrajectory], max_fraction: f64, lead_in_secs: f64) -> f64 {
     let peak =
         trajectories.iter().map(|t| t.peak_speed_fraction(&sim.pr2().arm(t.arm).velocity_limits())).fold(0.0, f64::max);
     let factor = (peak / max_fraction).max(1.0);
     if factor > 1.0 {
+        let stretch = |s: f64| if s <= lead_in_secs { s } else { lead_in_secs + (s - lead_in_secs) * factor };
         for t in trajectories {
-            let lead_in = t.times_secs.get(1).copied().unwrap_or(0.0);
-            let stretch = |s: f64| if s <= lead_in { s } else { lead_in + (s - lead_in) * factor };
             for s in &mut t.times_secs {
                 *s = stretch(*s);
             }
@@ -235,4 +254,82 @@ fn gripper_events(trajectory: &ArmTrajectory) -> Vec<(u64, GripperEvent)> {
 fn isometry_of_matrix(m: &Matrix4<f64>) -> Isometry3<f64> {
     let r = nalgebra::Rotation3::from_matrix_unchecked(m.fixed_view::<3, 3>(0, 0).into_owned());
     Isometry3::from_parts(Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]), UnitQuaternion::from_rotation_matrix(&r))
+}
+
+#[cfg(test)]
+mod tests {
+    use lfd_demos::{ArmSample, Camera, Cloud, DemoInfo, Pose, Scene, Source};
+    use lfd_robot::kinematics::IkParams;
+    use lfd_robot::pr2::{Pr2, pointing_down};
+    use lfd_robot::sim::WorldConfig;
+    use lfd_robot::sim::pybullet::PyBullet;
+    use lfd_robot::teleop::solve_tool_ik;
+
+    use super::super::pose::pose_of;
+    use super::*;
+
+    /// Samples of `arm` at 20 Hz for 2 s: high above the table until `descends_at_secs`,
+    /// then over it at `y`, drifting forward; the gripper closes at 1 s.
+    fn arm_samples(sim: &PyBullet, arm: Arm, y: f64, descends_at_secs: f64) -> ArmTrajectory {
+        let mut seed = sim.arm_joints(arm).unwrap();
+        let samples = (0..40)
+            .map(|k| {
+                let t = f64::from(k) * 0.05;
+                let z = if t < descends_at_secs { 0.95 } else { 0.76 };
+                let pose = Isometry3::from_parts(Translation3::new(0.6 + 0.025 * t, y, z), pointing_down());
+                seed = solve_tool_ik(sim, arm, &pose, &seed, &IkParams::default()).unwrap();
+                let gripper_m = if t < 1.0 { 0.08 } else { 0.0 };
+                ArmSample {
+                    time_ns: (t * 1e9).round() as u64,
+                    world_from_tool: pose_of(&pose),
+                    gripper_m,
+                    joints: seed.clone(),
+                }
+            })
+            .collect();
+        let joint_names = sim.pr2().arm(arm).joints.iter().map(|j| j.name.clone()).collect();
+        ArmTrajectory { arm: arm.name().into(), joint_names, samples }
+    }
+
+    #[test]
+    fn arms_that_work_together_keep_the_demo_s_pace() {
+        let sim = PyBullet::new(Pr2::builtin().unwrap(), WorldConfig::default()).unwrap();
+        let point = [0.6_f32, 0.0, 0.71];
+        let scene = Scene {
+            camera: Camera {
+                width: 2,
+                height: 1,
+                fx: 1.0,
+                fy: 1.0,
+                cx: 0.5,
+                cy: 0.5,
+                world_from_camera: Pose::IDENTITY,
+            },
+            rgb: vec![0; 6],
+            depth_m: vec![1.0; 2],
+            cloud: Cloud { points: vec![point], rgb: vec![[0, 0, 0]], pixels: vec![[0, 0]], probabilities: None },
+        };
+        let info = DemoInfo {
+            id: "two-arms".into(),
+            task: "rope-overhand".into(),
+            step: "3".into(),
+            created_unix_ns: 0,
+            source: Source::Imported,
+            notes: String::new(),
+            origin: None,
+        };
+        // The right arm comes down half a second after the left; both close at 1 s.
+        let arms = vec![arm_samples(&sim, Arm::Left, 0.15, 0.0), arm_samples(&sim, Arm::Right, -0.15, 0.5)];
+        let demo = Demo { info, scene, arms, marks: Vec::new() };
+        let plan = plan(&sim, &demo, &Tps::identity(), 0.7, &ExecutionConfig::default()).unwrap();
+        let [left, right] = &plan.trajectories[..] else { panic!("{} trajectories", plan.trajectories.len()) };
+        assert_eq!((left.arm, right.arm), (Arm::Left, Arm::Right));
+        // Each starts its manipulation at the demo's time of it, on one clock.
+        let gap = right.times_secs[1] - left.times_secs[1];
+        assert!((gap - 0.5 * plan.slowdown).abs() < 1e-6, "the right arm comes {gap} s after the left");
+        let closes = |t: &JointTrajectory| t.events.iter().find(|e| e.1 == GripperEvent::Close).map(|e| e.0).unwrap();
+        assert!((closes(left) - closes(right)).abs() < 1e-6, "closes at {} and {} s", closes(left), closes(right));
+        // Neither arm's lead-in is shorter than the configured one.
+        assert!(left.times_secs[1] >= ExecutionConfig::default().lead_in_secs - 1e-9);
+    }
 }
