@@ -329,7 +329,7 @@ mod tests {
         assert!((gap - 0.5 * plan.slowdown).abs() < 1e-6, "the right arm comes {gap} s after the left");
         let closes = |t: &JointTrajectory| t.events.iter().find(|e| e.1 == GripperEvent::Close).map(|e| e.0).unwrap();
         assert!((closes(left) - closes(right)).abs() < 1e-6, "closes at {} and {} s", closes(left), closes(right));
-        // Neither arm's lead-in is shorter than the configured one.
+        // The lead-in, before the first arm's manipulation, is no shorter than configured.
         assert!(left.times_secs[1] >= ExecutionConfig::default().lead_in_secs - 1e-9);
     }
 }
