@@ -25,6 +25,9 @@ pub struct TransferArgs {
     /// The demo library (e.g. made by `lfd demos synthesize`).
     #[arg(long)]
     pub library: Option<PathBuf>,
+    /// Selection, warp and execution settings (TOML; see docs/transfer.toml).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
     /// Test scenes per step.
     #[arg(long, default_value_t = 10)]
     pub scenes: u64,
@@ -45,6 +48,9 @@ pub struct KnotArgs {
     /// The demo library, with demos of all three steps.
     #[arg(long)]
     pub library: Option<PathBuf>,
+    /// Selection, warp and execution settings (TOML; see docs/transfer.toml).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
     /// Straight ropes to knot.
     #[arg(long, default_value_t = 20)]
     pub trials: u64,
@@ -59,14 +65,15 @@ pub struct KnotArgs {
     pub json: bool,
 }
 
-/// What both benchmarks run on: the library, the shipped rope model, the default
-/// settings, no viewer and a headless simulator.
-fn setup(library: Option<&Path>) -> Result<(Library, PatchNet, TransferConfig, Viz, PyBullet)> {
+/// What both benchmarks run on: the library, the shipped rope model, the settings in
+/// `config` (the defaults without one), no viewer and a headless simulator.
+fn setup(library: Option<&Path>, config: Option<&Path>) -> Result<(Library, PatchNet, TransferConfig, Viz, PyBullet)> {
+    let config = TransferConfig::load(config)?;
     let library = Library::new(library_root(library));
     let model = PatchNet::load(Path::new(ROPE_MODEL))?;
     let viz = Viz::open(&Sink::Off)?;
     let sim = PyBullet::new(Pr2::builtin()?, WorldConfig::default()).context("starting the simulator")?;
-    Ok((library, model, TransferConfig::default(), viz, sim))
+    Ok((library, model, config, viz, sim))
 }
 
 /// Transfers of one step with or without the prior.
@@ -85,7 +92,7 @@ struct Row {
 /// # Errors
 /// A missing library, model or simulator.
 pub fn run(args: &TransferArgs) -> Result<()> {
-    let (library, model, config, viz, mut sim) = setup(args.library.as_deref())?;
+    let (library, model, config, viz, mut sim) = setup(args.library.as_deref(), args.config.as_deref())?;
     let steps = match args.step {
         Some(n) => vec![RopeStep::from_number(n)?],
         None => RopeStep::ALL.to_vec(),
@@ -142,7 +149,7 @@ pub fn run(args: &TransferArgs) -> Result<()> {
 /// # Errors
 /// A missing library, model or simulator.
 pub fn knot(args: &KnotArgs) -> Result<()> {
-    let (library, model, config, viz, mut sim) = setup(args.library.as_deref())?;
+    let (library, model, config, viz, mut sim) = setup(args.library.as_deref(), args.config.as_deref())?;
     let mut trials = Vec::new();
     for seed in args.seed..args.seed + args.trials {
         let trial = tie(&mut sim, seed, &library, &model, &config, args.no_prior, &viz)?;

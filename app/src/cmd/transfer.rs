@@ -32,7 +32,7 @@ pub struct Args {
     /// Register and rank without the appearance prior.
     #[arg(long)]
     pub no_prior: bool,
-    /// Selection and execution settings (TOML; see docs/transfer.toml).
+    /// Selection, warp and execution settings (TOML; see docs/transfer.toml).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// The patch CNN that labels the scene.

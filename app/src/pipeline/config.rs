@@ -15,6 +15,8 @@ use serde::{Deserialize, Serialize};
 pub struct TransferConfig {
     /// How demos are ranked.
     pub selection: SelectionConfig,
+    /// How the chosen demo's warp is fit.
+    pub warp: WarpConfig,
     /// How the warped trajectory is executed.
     pub execution: ExecutionConfig,
 }
@@ -49,6 +51,39 @@ impl Default for SelectionConfig {
             beta: rpm.beta,
             top_k: RankParams::default().top_k,
             turns: rpm.turns,
+        }
+    }
+}
+
+/// The annealing of the registration whose forward map warps the chosen demo's
+/// trajectory (paper eq. 4-6); its prior and every other setting are the ranking's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WarpConfig {
+    /// Annealing iterations.
+    pub iterations: usize,
+    /// Bending coefficient at the first iteration, log-spaced down to...
+    pub bend_init: f64,
+    /// ...the bending coefficient at the last.
+    pub bend_final: f64,
+}
+
+impl Default for WarpConfig {
+    fn default() -> Self {
+        let rpm = RpmParams::default();
+        Self { iterations: rpm.iterations, bend_init: rpm.bend_init, bend_final: rpm.bend_final }
+    }
+}
+
+impl WarpConfig {
+    /// The ranking's registration parameters `exact` with this annealing.
+    #[must_use]
+    pub fn params(&self, exact: &RpmParams) -> RpmParams {
+        RpmParams {
+            iterations: self.iterations,
+            bend_init: self.bend_init,
+            bend_final: self.bend_final,
+            ..exact.clone()
         }
     }
 }
@@ -120,7 +155,10 @@ impl TransferConfig {
     fn validate(&self) -> Result<()> {
         let s = &self.selection;
         let e = &self.execution;
+        let w = &self.warp;
         for (field, value, ok) in [
+            ("warp.bend_init", w.bend_init, w.bend_init > 0.0),
+            ("warp.bend_final", w.bend_final, w.bend_final > 0.0),
             ("selection.bending_weight", s.bending_weight, s.bending_weight > 0.0),
             ("selection.appearance_weight", s.appearance_weight, s.appearance_weight >= 0.0),
             ("selection.beta", s.beta, s.beta >= 0.0),
@@ -139,9 +177,12 @@ impl TransferConfig {
                 bail!("field `{field}`: {value} is out of range");
             }
         }
-        for (field, value) in
-            [("selection.top_k", s.top_k), ("selection.turns", s.turns), ("execution.candidates", e.candidates)]
-        {
+        for (field, value) in [
+            ("selection.top_k", s.top_k),
+            ("selection.turns", s.turns),
+            ("warp.iterations", w.iterations),
+            ("execution.candidates", e.candidates),
+        ] {
             if value == 0 {
                 bail!("field `{field}`: at least 1 expected");
             }
@@ -202,6 +243,8 @@ mod tests {
             ("[selection]\nprior = \"cosine\"\n", "selection.prior"),
             ("[execution]\nmax_speed_fraction = 1.5\n", "execution.max_speed_fraction"),
             ("[selection]\ntop_k = 0\n", "selection.top_k"),
+            ("[warp]\niterations = 0\n", "warp.iterations"),
+            ("[warp]\nbend_final = -0.1\n", "warp.bend_final"),
         ] {
             std::fs::write(&path, text).unwrap();
             let e = format!("{:#}", TransferConfig::load(Some(&path)).unwrap_err());

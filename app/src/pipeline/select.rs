@@ -12,7 +12,7 @@ use lfd_registration::{
 };
 use rayon::prelude::*;
 
-use super::config::TransferConfig;
+use super::config::{TransferConfig, WarpConfig};
 use super::perceive::Labelled;
 
 /// One ranked demo.
@@ -65,15 +65,18 @@ pub struct Selection {
 }
 
 impl Selection {
-    /// The exact registration of the `k`-th ranked demo to the scene.
+    /// The registration whose forward map warps the `k`-th ranked demo's trajectory:
+    /// the ranking's own for the best demo when `warp` asks for the ranking's
+    /// annealing, else the demo registered to the scene again with `warp`'s.
     ///
     /// # Errors
     /// A registration error.
-    pub fn registration(&self, k: usize) -> Result<Registration> {
-        if k == 0 {
+    pub fn warp(&self, k: usize, warp: &WarpConfig) -> Result<Registration> {
+        let params = warp.params(&self.params);
+        if k == 0 && params == self.params {
             return Ok(self.best.clone());
         }
-        Ok(register(&self.clouds[k], &self.target, &self.params)?)
+        Ok(register(&self.clouds[k], &self.target, &params)?)
     }
 }
 
@@ -201,4 +204,48 @@ pub fn select(
         target: target.cloud().clone(),
         params: params.exact,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A rope-like curve of 60 points lying on a table, bent by `bend`.
+    fn curve(bend: f64) -> Cloud {
+        let points: Vec<[f64; 3]> = (0..60)
+            .map(|i| f64::from(i) / 59.0)
+            .map(|t| [0.5 + 0.3 * t, -0.2 + 0.4 * t + bend * (std::f64::consts::PI * t).sin(), 0.7])
+            .collect();
+        Cloud::new(&points, None, "curve").unwrap()
+    }
+
+    fn selection() -> Selection {
+        let params = RpmParams { prior: None, ..RpmParams::default() };
+        let (clouds, target) = (vec![curve(0.02), curve(-0.05)], curve(0.08));
+        let best = register(&clouds[0], &target, &params).unwrap();
+        Selection { ranking: Vec::new(), demos: Vec::new(), best, clouds, target, params }
+    }
+
+    #[test]
+    fn the_warp_is_the_ranking_s_registration_unless_another_annealing_is_asked_for() {
+        let selection = selection();
+        let same = WarpConfig::default();
+        let at = [0.65, 0.0, 0.7];
+        let (reused, best) = (selection.warp(0, &same).unwrap().forward.eval(&at), selection.best.forward.eval(&at));
+        assert!(reused.iter().zip(&best).all(|(a, b)| a.to_bits() == b.to_bits()), "{reused:?} against {best:?}");
+        // The second-ranked demo is registered anew, as the best was.
+        let second = selection.warp(1, &same).unwrap();
+        let again = register(&selection.clouds[1], &selection.target, &selection.params).unwrap();
+        assert_eq!(second.bending_forward.to_bits(), again.bending_forward.to_bits());
+        assert!((second.bending_forward - selection.best.bending_forward).abs() > 1e-6);
+        // A stiffer annealing over more iterations fits another, smoother warp.
+        let stiff = selection.warp(0, &WarpConfig { iterations: 50, bend_init: 10.0, bend_final: 0.1 }).unwrap();
+        assert_eq!(stiff.iterations, 50);
+        assert!(
+            stiff.bending_forward < selection.best.bending_forward,
+            "{} against {}",
+            stiff.bending_forward,
+            selection.best.bending_forward
+        );
+    }
 }

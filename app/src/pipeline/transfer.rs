@@ -218,7 +218,7 @@ pub fn choose(
     let mut refused = Vec::new();
     for (rank, demo) in selection.demos.iter().enumerate().take(config.execution.candidates) {
         progress(Progress::Stage(format!("planning demo `{}`", demo.info.id)));
-        let registration = selection.registration(rank)?;
+        let registration = selection.warp(rank, &config.warp)?;
         match plan(sim, demo, &registration.forward, Table::default().top_z_m, &config.execution) {
             Ok(planned) => {
                 return Ok(Chosen { selection, rank, registration, planned, refused, selection_seconds });
