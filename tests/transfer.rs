@@ -140,6 +140,30 @@ fn synthesized_demos_transfer_to_a_new_scene_and_the_recording_verifies() {
     let report: Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
     assert!(report["ranking"][0]["appearance"].is_null(), "{report}");
 
+    // The benchmark reports each scene, and two jobs at once report what one does.
+    let bench = |jobs: &str| {
+        let args = ["bench", "transfer", "--library", lib, "--step", "2", "--scenes", "2", "--prior", "with"];
+        let o = lfd(&[&args[..], &["--jobs", jobs, "--json"]].concat());
+        assert!(o.status.success(), "{}", text(&o));
+        let mut bench: Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+        for t in bench["rows"][0]["transfers"].as_array_mut().into_iter().flatten() {
+            t["selection_s"] = Value::Null;
+        }
+        bench["rows"][0]["selection_median_s"] = Value::Null;
+        bench
+    };
+    let alone = bench("1");
+    let row = &alone["rows"][0];
+    assert_eq!(alone["rows"].as_array().map(Vec::len), Some(1), "{alone}");
+    assert_eq!((row["step"].as_u64(), row["prior"].as_bool(), row["scenes"].as_u64()), (Some(2), Some(true), Some(2)));
+    let transfers = row["transfers"].as_array().expect("the scenes' transfers");
+    assert_eq!(transfers.iter().map(|t| t["seed"].as_u64()).collect::<Vec<_>>(), [Some(1), Some(2)], "{alone}");
+    assert!(transfers.iter().all(|t| t["chosen"].as_str().is_some_and(|id| id.starts_with("rope-step2-"))), "{alone}");
+    let right = transfers.iter().filter(|t| t["success"] == true).count() as u64;
+    assert_eq!(row["success"].as_u64(), Some(right), "{alone}");
+    assert_eq!(bench("2"), alone);
+    assert_eq!(snapshot(&library), before, "the transfer benchmark changed the library");
+
     // `--connect`: the run streams to a viewer listening at the address.
     let streamed = dir.path().join("streamed.rrd");
     let listener = Listener::start(&streamed);

@@ -37,9 +37,42 @@ pub struct TransferArgs {
     /// Seed of the first test scene (library scenes start at 100000).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Transfer with the appearance prior, without it, or both on the same scenes.
+    #[arg(long, value_enum, default_value_t = Priors::Both)]
+    pub prior: Priors,
+    /// Simulators run at once, each in a process of its own, on consecutive slices of
+    /// the scenes; the report is the one a single simulator gives.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub jobs: u64,
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Which transfers `lfd bench transfer` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Priors {
+    /// With the appearance prior.
+    With,
+    /// Without it.
+    Without,
+    /// Both, side by side.
+    Both,
+}
+
+impl Priors {
+    /// Whether the prior is on, for each side run.
+    fn sides(self) -> &'static [bool] {
+        match self {
+            Priors::With => &[true],
+            Priors::Without => &[false],
+            Priors::Both => &[true, false],
+        }
+    }
+
+    fn name(prior: bool) -> &'static str {
+        if prior { "with" } else { "without" }
+    }
 }
 
 /// Arguments of `lfd bench knot`.
@@ -77,7 +110,7 @@ fn setup(library: Option<&Path>, config: Option<&Path>) -> Result<(Library, Patc
 }
 
 /// Transfers of one step with or without the prior.
-#[derive(Debug, Default, serde::Serialize)]
+#[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
 struct Row {
     step: u32,
     prior: bool,
@@ -85,51 +118,89 @@ struct Row {
     success: u64,
     refused: u64,
     selection_median_s: Option<f64>,
+    /// Each scene's transfer, in seed order.
+    transfers: Vec<Scene>,
+}
+
+/// One test scene's transfer: what was chosen and how the rope ended, or why nothing
+/// was executed.
+#[derive(Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct Scene {
+    seed: u64,
+    chosen: Option<String>,
+    pattern: Option<String>,
+    success: bool,
+    empty_grasps: usize,
+    selection_s: Option<f64>,
+    refused: Option<String>,
+}
+
+/// What `lfd bench transfer --json` prints.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+struct Bench {
+    library_demos: usize,
+    rows: Vec<Row>,
+}
+
+impl Row {
+    /// The row of `transfers`, in seed order.
+    fn of(step: u32, prior: bool, transfers: Vec<Scene>) -> Self {
+        let mut selection: Vec<f64> = transfers.iter().filter_map(|t| t.selection_s).collect();
+        selection.sort_by(f64::total_cmp);
+        Row {
+            step,
+            prior,
+            scenes: transfers.len() as u64,
+            success: transfers.iter().filter(|t| t.success).count() as u64,
+            refused: transfers.iter().filter(|t| t.refused.is_some()).count() as u64,
+            selection_median_s: selection.get(selection.len() / 2).copied(),
+            transfers,
+        }
+    }
+
+    /// How the failed transfers ended, most frequent first: `pattern xN`, refusals and
+    /// closes on nothing counted apart.
+    fn failures(&self) -> String {
+        let failed: Vec<&Scene> = self.transfers.iter().filter(|t| !t.success).collect();
+        let mut patterns = std::collections::BTreeMap::<&str, usize>::new();
+        for pattern in failed.iter().filter_map(|t| t.pattern.as_deref()) {
+            *patterns.entry(pattern).or_default() += 1;
+        }
+        let mut counted: Vec<(&str, usize)> = patterns.into_iter().collect();
+        counted.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.len().cmp(&b.0.len())));
+        let mut parts: Vec<String> = counted.iter().map(|(p, n)| format!("`{}` x{n}", display(p))).collect();
+        let refused = failed.iter().filter(|t| t.refused.is_some()).count();
+        if refused > 0 {
+            parts.push(format!("{refused} refused"));
+        }
+        let empty = failed.iter().filter(|t| t.empty_grasps > 0).count();
+        if empty > 0 {
+            parts.push(format!("{empty} with a close on nothing"));
+        }
+        parts.join(", ")
+    }
+}
+
+/// A crossing pattern as printed: `-` for none.
+fn display(pattern: &str) -> &str {
+    if pattern.is_empty() { "-" } else { pattern }
 }
 
 /// Runs `lfd bench transfer`.
 ///
 /// # Errors
-/// A missing library, model or simulator.
+/// A missing library, model or simulator; a job that failed.
 pub fn run(args: &TransferArgs) -> Result<()> {
-    let (library, model, config, viz, mut sim) = setup(args.library.as_deref(), args.config.as_deref())?;
-    let steps = match args.step {
-        Some(n) => vec![RopeStep::from_number(n)?],
-        None => RopeStep::ALL.to_vec(),
+    let steps: Vec<u32> = match args.step {
+        Some(n) => vec![RopeStep::from_number(n)?.number()],
+        None => RopeStep::ALL.iter().map(|s| s.number()).collect(),
     };
-    let mut rows = Vec::new();
-    for step in steps {
-        for prior in [true, false] {
-            let mut row = Row { step: step.number(), prior, scenes: args.scenes, ..Row::default() };
-            let mut selection = Vec::new();
-            for seed in args.seed..args.seed + args.scenes {
-                let scene = TestScene::Generate { step, seed };
-                match transfer(&mut sim, &scene, &library, &model, &config, !prior, &viz) {
-                    Ok(report) => {
-                        row.success += u64::from(report.outcome.success);
-                        selection.push(report.selection_seconds);
-                    }
-                    Err(e) => {
-                        row.refused += 1;
-                        eprintln!(
-                            "step {} seed {seed}{}: {e:#}",
-                            step.number(),
-                            if prior { "" } else { " (no prior)" }
-                        );
-                    }
-                }
-            }
-            selection.sort_by(f64::total_cmp);
-            row.selection_median_s = selection.get(selection.len() / 2).copied();
-            rows.push(row);
-        }
-    }
-    let demos = library.entries()?.0.len();
+    let bench = if args.jobs > 1 { in_jobs(args, &steps)? } else { here(args, &steps)? };
     if args.json {
-        println!("{}", serde_json::json!({ "library_demos": demos, "rows": rows }));
+        println!("{}", serde_json::to_string(&bench)?);
     } else {
-        println!("transfer success over {} scenes per step, library of {demos} demos:", args.scenes);
-        for r in &rows {
+        println!("transfer success over {} scenes per step, library of {} demos:", args.scenes, bench.library_demos);
+        for r in &bench.rows {
             println!(
                 "  step {} {:<13} {:>3}/{} succeeded ({} refused), selection median {}",
                 r.step,
@@ -139,9 +210,137 @@ pub fn run(args: &TransferArgs) -> Result<()> {
                 r.refused,
                 r.selection_median_s.map_or_else(|| "-".into(), |s| format!("{s:.3} s"))
             );
+            if r.success < r.scenes {
+                println!("      failures: {}", r.failures());
+            }
         }
     }
     Ok(())
+}
+
+/// Every transfer in this process, one simulator.
+fn here(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
+    let (library, model, config, viz, mut sim) = setup(args.library.as_deref(), args.config.as_deref())?;
+    let mut rows = Vec::new();
+    for &n in steps {
+        let step = RopeStep::from_number(n)?;
+        for &prior in args.prior.sides() {
+            let mut transfers = Vec::new();
+            for seed in args.seed..args.seed + args.scenes {
+                let scene = TestScene::Generate { step, seed };
+                transfers.push(match transfer(&mut sim, &scene, &library, &model, &config, !prior, &viz) {
+                    Ok(report) => Scene {
+                        seed,
+                        chosen: Some(report.chosen),
+                        pattern: Some(report.outcome.pattern),
+                        success: report.outcome.success,
+                        empty_grasps: report.empty_grasps,
+                        selection_s: Some(report.selection_seconds),
+                        refused: None,
+                    },
+                    Err(e) => {
+                        let why = format!("{e:#}");
+                        eprintln!("step {n} seed {seed}{}: {why}", if prior { "" } else { " (no prior)" });
+                        Scene {
+                            seed,
+                            chosen: None,
+                            pattern: None,
+                            success: false,
+                            empty_grasps: 0,
+                            selection_s: None,
+                            refused: Some(why),
+                        }
+                    }
+                });
+            }
+            rows.push(Row::of(n, prior, transfers));
+        }
+    }
+    Ok(Bench { library_demos: library.entries()?.0.len(), rows })
+}
+
+/// The transfers in `args.jobs` processes of this program at once, each running
+/// `lfd bench transfer` on one slice of the seeds of one step and side; their rows are
+/// joined in seed order.
+fn in_jobs(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
+    let library = library_root(args.library.as_deref());
+    let exe = std::env::current_exe().context("finding this program to start the jobs")?;
+    let slices = slices(args.seed, args.scenes, args.jobs);
+    let mut work: Vec<(u32, bool, u64, u64)> = Vec::new();
+    for &n in steps {
+        for &prior in args.prior.sides() {
+            work.extend(slices.iter().map(|&(first, count)| (n, prior, first, count)));
+        }
+    }
+    let queue = std::sync::Mutex::new(work.iter().enumerate());
+    let done = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..args.jobs {
+            scope.spawn(|| {
+                while let Some((i, &(n, prior, first, count))) = queue.lock().ok().and_then(|mut q| q.next()) {
+                    let mut job = std::process::Command::new(&exe);
+                    job.args(["bench", "transfer", "--json", "--jobs", "1", "--step", &n.to_string()])
+                        .args(["--scenes", &count.to_string(), "--seed", &first.to_string()])
+                        .args(["--prior", Priors::name(prior)])
+                        .arg("--library")
+                        .arg(&library);
+                    if let Some(config) = &args.config {
+                        job.arg("--config").arg(config);
+                    }
+                    let result = job
+                        .stderr(std::process::Stdio::inherit())
+                        .output()
+                        .with_context(|| format!("starting {}", exe.display()))
+                        .and_then(|o| {
+                            anyhow::ensure!(
+                                o.status.success(),
+                                "the job of step {n}, seeds {first}..{}, {} the prior: {}",
+                                first + count,
+                                Priors::name(prior),
+                                o.status
+                            );
+                            serde_json::from_slice::<Bench>(&o.stdout).context("reading a job's report")
+                        });
+                    if let Ok(mut d) = done.lock() {
+                        d.push((i, result));
+                    }
+                }
+            });
+        }
+    });
+    let mut done = done.into_inner().map_err(|_| anyhow::anyhow!("a job's thread panicked"))?;
+    done.sort_by_key(|(i, _)| *i);
+    anyhow::ensure!(done.len() == work.len(), "{} of {} jobs reported", done.len(), work.len());
+    let mut rows: Vec<Row> = Vec::new();
+    let mut library_demos = 0;
+    for (_, result) in done {
+        let bench = result?;
+        library_demos = bench.library_demos;
+        for row in bench.rows {
+            match rows.last_mut() {
+                Some(last) if last.step == row.step && last.prior == row.prior => last.transfers.extend(row.transfers),
+                _ => rows.push(row),
+            }
+        }
+    }
+    let rows = rows.into_iter().map(|r| Row::of(r.step, r.prior, r.transfers)).collect();
+    Ok(Bench { library_demos, rows })
+}
+
+/// `scenes` seeds from `first` cut into at most `jobs` consecutive slices of nearly
+/// equal length: (first seed, count) each.
+fn slices(first: u64, scenes: u64, jobs: u64) -> Vec<(u64, u64)> {
+    let jobs = jobs.clamp(1, scenes.max(1));
+    let mut out = Vec::new();
+    let mut at = first;
+    for k in 0..jobs {
+        let count = scenes / jobs + u64::from(k < scenes % jobs);
+        if count > 0 {
+            out.push((at, count));
+        }
+        at += count;
+    }
+    out
 }
 
 /// Runs `lfd bench knot`.
@@ -178,4 +377,56 @@ pub fn knot(args: &KnotArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ended(seed: u64, pattern: &str, success: bool, empty_grasps: usize) -> Scene {
+        let selection_s = Some(0.1 * f64::from(u32::try_from(seed).unwrap()));
+        Scene {
+            seed,
+            chosen: Some("d".into()),
+            pattern: Some(pattern.into()),
+            success,
+            empty_grasps,
+            selection_s,
+            refused: None,
+        }
+    }
+
+    #[test]
+    fn failures_are_tallied_by_how_the_rope_ended_most_frequent_first() {
+        let refused = Scene {
+            seed: 5,
+            chosen: None,
+            pattern: None,
+            success: false,
+            empty_grasps: 0,
+            selection_s: None,
+            refused: Some("x".into()),
+        };
+        let transfers = vec![
+            ended(1, "OUOUOU", true, 0),
+            ended(2, "OUUO", false, 1),
+            ended(3, "", false, 0),
+            ended(4, "OUUO", false, 0),
+            refused,
+        ];
+        let row = Row::of(3, true, transfers);
+        assert_eq!((row.scenes, row.success, row.refused), (5, 1, 1));
+        // The median of the four selections made: 0.1, 0.2, 0.3 and 0.4 s.
+        assert!(row.selection_median_s.is_some_and(|s| (s - 0.3).abs() < 1e-12), "{:?}", row.selection_median_s);
+        assert_eq!(row.failures(), "`OUUO` x2, `-` x1, 1 refused, 1 with a close on nothing");
+        assert_eq!(Row::of(1, false, Vec::new()).failures(), "");
+    }
+
+    #[test]
+    fn seeds_are_sliced_for_the_jobs_whole_and_in_order() {
+        assert_eq!(slices(1, 50, 4), vec![(1, 13), (14, 13), (27, 12), (39, 12)]);
+        assert_eq!(slices(3000, 2, 8), vec![(3000, 1), (3001, 1)]);
+        assert_eq!(slices(7, 5, 1), vec![(7, 5)]);
+        assert!(slices(1, 0, 3).is_empty());
+    }
 }
