@@ -110,7 +110,7 @@ fn setup(library: Option<&Path>, config: Option<&Path>) -> Result<(Library, Patc
 }
 
 /// Transfers of one step with or without the prior.
-#[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 struct Row {
     step: u32,
     prior: bool,
@@ -124,7 +124,7 @@ struct Row {
 
 /// One test scene's transfer: what was chosen and how the rope ended, or why nothing
 /// was executed.
-#[derive(Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 struct Scene {
     seed: u64,
     chosen: Option<String>,
