@@ -168,7 +168,10 @@ impl Row {
         }
         let mut counted: Vec<(&str, usize)> = patterns.into_iter().collect();
         counted.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.len().cmp(&b.0.len())));
-        let mut parts: Vec<String> = counted.iter().map(|(p, n)| format!("`{}` x{n}", display(p))).collect();
+        let mut parts: Vec<String> = counted
+            .iter()
+            .map(|(p, n)| if p.is_empty() { format!("no crossing x{n}") } else { format!("`{p}` x{n}") })
+            .collect();
         let refused = failed.iter().filter(|t| t.refused.is_some()).count();
         if refused > 0 {
             parts.push(format!("{refused} refused"));
@@ -179,11 +182,6 @@ impl Row {
         }
         parts.join(", ")
     }
-}
-
-/// A crossing pattern as printed: `-` for none.
-fn display(pattern: &str) -> &str {
-    if pattern.is_empty() { "-" } else { pattern }
 }
 
 /// Runs `lfd bench transfer`.
@@ -418,7 +416,7 @@ mod tests {
         assert_eq!((row.scenes, row.success, row.refused), (5, 1, 1));
         // The median of the four selections made: 0.1, 0.2, 0.3 and 0.4 s.
         assert!(row.selection_median_s.is_some_and(|s| (s - 0.3).abs() < 1e-12), "{:?}", row.selection_median_s);
-        assert_eq!(row.failures(), "`OUUO` x2, `-` x1, 1 refused, 1 with a close on nothing");
+        assert_eq!(row.failures(), "`OUUO` x2, no crossing x1, 1 refused, 1 with a close on nothing");
         assert_eq!(Row::of(1, false, Vec::new()).failures(), "");
     }
 
