@@ -193,7 +193,8 @@ pub fn run(args: &TransferArgs) -> Result<()> {
         Some(n) => vec![RopeStep::from_number(n)?.number()],
         None => RopeStep::ALL.iter().map(|s| s.number()).collect(),
     };
-    let bench = if args.jobs > 1 { in_jobs(args, &steps)? } else { here(args, &steps)? };
+    // One scene or none has nothing to share out.
+    let bench = if args.jobs > 1 && args.scenes > 1 { in_jobs(args, &steps)? } else { here(args, &steps)? };
     if args.json {
         println!("{}", serde_json::to_string(&bench)?);
     } else {
