@@ -162,6 +162,23 @@ fn synthesized_demos_transfer_to_a_new_scene_and_the_recording_verifies() {
     let right = transfers.iter().filter(|t| t["success"] == true).count() as u64;
     assert_eq!(row["success"].as_u64(), Some(right), "{alone}");
     assert_eq!(bench("2"), alone);
+    // A bad settings file is refused once, before any job starts.
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[selection]\nbeta = -1\n").unwrap();
+    let o = lfd(&[
+        "bench",
+        "transfer",
+        "--library",
+        lib,
+        "--scenes",
+        "2",
+        "--jobs",
+        "2",
+        "--config",
+        bad.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("bad.toml: field `selection.beta`"), "{}", text(&o));
     assert_eq!(snapshot(&library), before, "the transfer benchmark changed the library");
 
     // `--connect`: the run streams to a viewer listening at the address.

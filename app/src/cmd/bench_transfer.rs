@@ -262,6 +262,8 @@ fn here(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
 /// `lfd bench transfer` on one slice of the seeds of one step and side; their rows are
 /// joined in seed order.
 fn in_jobs(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
+    // A bad settings file is refused once, before any job starts.
+    TransferConfig::load(args.config.as_deref())?;
     let library = library_root(args.library.as_deref());
     let exe = std::env::current_exe().context("finding this program to start the jobs")?;
     let slices = slices(args.seed, args.scenes, args.jobs);
@@ -286,19 +288,19 @@ fn in_jobs(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
                     if let Some(config) = &args.config {
                         job.arg("--config").arg(config);
                     }
+                    let name = format!(
+                        "the job of step {n}, seeds {first}..{}, {} the prior",
+                        first + count,
+                        Priors::name(prior)
+                    );
                     let result = job
                         .stderr(std::process::Stdio::inherit())
                         .output()
-                        .with_context(|| format!("starting {}", exe.display()))
+                        .with_context(|| format!("{name}: starting {}", exe.display()))
                         .and_then(|o| {
-                            anyhow::ensure!(
-                                o.status.success(),
-                                "the job of step {n}, seeds {first}..{}, {} the prior: {}",
-                                first + count,
-                                Priors::name(prior),
-                                o.status
-                            );
-                            serde_json::from_slice::<Bench>(&o.stdout).context("reading a job's report")
+                            anyhow::ensure!(o.status.success(), "{name}: {}", o.status);
+                            serde_json::from_slice::<Bench>(&o.stdout)
+                                .with_context(|| format!("{name}: reading its report"))
                         });
                     if let Ok(mut d) = done.lock() {
                         d.push((i, result));
