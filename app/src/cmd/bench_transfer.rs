@@ -3,6 +3,7 @@
 //! `lfd bench knot`: the three steps chained from straight ropes.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result};
 use lfd_appearance::cnn::PatchNet;
@@ -273,43 +274,24 @@ fn in_jobs(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
             work.extend(slices.iter().map(|&(first, count)| (n, prior, first, count)));
         }
     }
-    let queue = std::sync::Mutex::new(work.iter().enumerate());
-    let done = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|scope| {
-        for _ in 0..args.jobs {
-            scope.spawn(|| {
-                while let Some((i, &(n, prior, first, count))) = queue.lock().ok().and_then(|mut q| q.next()) {
-                    let mut job = std::process::Command::new(&exe);
-                    job.args(["bench", "transfer", "--json", "--jobs", "1", "--step", &n.to_string()])
-                        .args(["--scenes", &count.to_string(), "--seed", &first.to_string()])
-                        .args(["--prior", Priors::name(prior)])
-                        .arg("--library")
-                        .arg(&library);
-                    if let Some(config) = &args.config {
-                        job.arg("--config").arg(config);
+    // Each worker takes the next piece of work until none is left; the results come
+    // back with their piece's index.
+    let next = AtomicUsize::new(0);
+    let mut done: Vec<(usize, Result<Bench>)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..args.jobs)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(piece) = work.get(i) else { return mine };
+                        mine.push((i, job(&exe, &library, args.config.as_deref(), *piece)));
                     }
-                    let name = format!(
-                        "the job of step {n}, seeds {first}..{}, {} the prior",
-                        first + count,
-                        Priors::name(prior)
-                    );
-                    let result = job
-                        .stderr(std::process::Stdio::inherit())
-                        .output()
-                        .with_context(|| format!("{name}: starting {}", exe.display()))
-                        .and_then(|o| {
-                            anyhow::ensure!(o.status.success(), "{name}: {}", o.status);
-                            serde_json::from_slice::<Bench>(&o.stdout)
-                                .with_context(|| format!("{name}: reading its report"))
-                        });
-                    if let Ok(mut d) = done.lock() {
-                        d.push((i, result));
-                    }
-                }
-            });
-        }
+                })
+            })
+            .collect();
+        workers.into_iter().flat_map(|w| w.join().unwrap_or_default()).collect()
     });
-    let mut done = done.into_inner().map_err(|_| anyhow::anyhow!("a job's thread panicked"))?;
     done.sort_by_key(|(i, _)| *i);
     anyhow::ensure!(done.len() == work.len(), "{} of {} jobs reported", done.len(), work.len());
     let mut rows: Vec<Row> = Vec::new();
@@ -326,6 +308,32 @@ fn in_jobs(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
     }
     let rows = rows.into_iter().map(|r| Row::of(r.step, r.prior, r.transfers)).collect();
     Ok(Bench { library_demos, rows })
+}
+
+/// Runs `exe bench transfer` on the seeds `first..first + count` of step `n` with or
+/// without the prior, and reads its report.
+fn job(
+    exe: &Path,
+    library: &Path,
+    config: Option<&Path>,
+    (n, prior, first, count): (u32, bool, u64, u64),
+) -> Result<Bench> {
+    let name = format!("the job of step {n}, seeds {first}..{}, {} the prior", first + count, Priors::name(prior));
+    let mut job = std::process::Command::new(exe);
+    job.args(["bench", "transfer", "--json", "--jobs", "1", "--step", &n.to_string()])
+        .args(["--scenes", &count.to_string(), "--seed", &first.to_string()])
+        .args(["--prior", Priors::name(prior)])
+        .arg("--library")
+        .arg(library);
+    if let Some(config) = config {
+        job.arg("--config").arg(config);
+    }
+    let o = job
+        .stderr(std::process::Stdio::inherit())
+        .output()
+        .with_context(|| format!("{name}: starting {}", exe.display()))?;
+    anyhow::ensure!(o.status.success(), "{name}: {}", o.status);
+    serde_json::from_slice(&o.stdout).with_context(|| format!("{name}: reading its report"))
 }
 
 /// `scenes` seeds from `first` cut into at most `jobs` consecutive slices of nearly
