@@ -161,6 +161,7 @@ fn synthesized_demos_transfer_to_a_new_scene_and_the_recording_verifies() {
     assert!(transfers.iter().all(|t| t["chosen"].as_str().is_some_and(|id| id.starts_with("rope-step2-"))), "{alone}");
     let right = transfers.iter().filter(|t| t["success"] == true).count() as u64;
     assert_eq!(row["success"].as_u64(), Some(right), "{alone}");
+    assert_eq!(alone["paired"], serde_json::json!([]), "one side run, nothing to compare: {alone}");
     assert_eq!(bench("2"), alone);
     // A bad settings file is refused once, before any job starts.
     let bad = dir.path().join("bad.toml");

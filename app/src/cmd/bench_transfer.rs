@@ -141,6 +141,66 @@ struct Scene {
 struct Bench {
     library_demos: usize,
     rows: Vec<Row>,
+    /// Each step run both with and without the prior, compared scene by scene.
+    paired: Vec<Paired>,
+}
+
+impl Bench {
+    fn of(library_demos: usize, rows: Vec<Row>) -> Self {
+        let paired = paired(&rows);
+        Bench { library_demos, rows, paired }
+    }
+}
+
+/// One step's transfers with and without the prior compared on each scene both ran.
+#[derive(Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct Paired {
+    step: u32,
+    both: u64,
+    with_only: u64,
+    without_only: u64,
+    neither: u64,
+    /// The exact two-sided McNemar test: the probability, were the prior to make no
+    /// difference, of the scenes only one side got right splitting at least this unevenly.
+    p_value: f64,
+}
+
+/// The steps that have a row with the prior and a row without it, compared on the seeds
+/// both hold.
+fn paired(rows: &[Row]) -> Vec<Paired> {
+    let mut out = Vec::new();
+    for with in rows.iter().filter(|r| r.prior) {
+        let Some(without) = rows.iter().find(|r| !r.prior && r.step == with.step) else { continue };
+        let mut counts = [[0_u64; 2]; 2];
+        for a in &with.transfers {
+            if let Some(b) = without.transfers.iter().find(|b| b.seed == a.seed) {
+                counts[usize::from(a.success)][usize::from(b.success)] += 1;
+            }
+        }
+        let (with_only, without_only) = (counts[1][0], counts[0][1]);
+        out.push(Paired {
+            step: with.step,
+            both: counts[1][1],
+            with_only,
+            without_only,
+            neither: counts[0][0],
+            p_value: mcnemar_exact(with_only, without_only),
+        });
+    }
+    out
+}
+
+/// Two-sided exact McNemar p-value of `b` discordant pairs one way and `c` the other:
+/// twice the binomial(b + c, 1/2) tail at the smaller count, at most 1.
+fn mcnemar_exact(b: u64, c: u64) -> f64 {
+    let n = (b + c) as f64;
+    let mut log_term = -n * std::f64::consts::LN_2;
+    let mut tail = 0.0;
+    for i in 0..=b.min(c) {
+        tail += log_term.exp();
+        log_term += ((n - i as f64) / (i as f64 + 1.0)).ln();
+    }
+    (2.0 * tail).min(1.0)
 }
 
 impl Row {
@@ -214,6 +274,13 @@ pub fn run(args: &TransferArgs) -> Result<()> {
                 println!("      failures: {}", r.failures());
             }
         }
+        for p in &bench.paired {
+            println!(
+                "  step {}, scene by scene: both right {}, only with the prior {}, only without {}, neither {} \
+                 (exact McNemar p = {:.2})",
+                p.step, p.both, p.with_only, p.without_only, p.neither, p.p_value
+            );
+        }
     }
     Ok(())
 }
@@ -256,7 +323,7 @@ fn here(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
             rows.push(Row::of(n, prior, transfers));
         }
     }
-    Ok(Bench { library_demos: library.entries()?.0.len(), rows })
+    Ok(Bench::of(library.entries()?.0.len(), rows))
 }
 
 /// The transfers in `args.jobs` processes of this program at once, each running
@@ -307,7 +374,7 @@ fn in_jobs(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
         }
     }
     let rows = rows.into_iter().map(|r| Row::of(r.step, r.prior, r.transfers)).collect();
-    Ok(Bench { library_demos, rows })
+    Ok(Bench::of(library_demos, rows))
 }
 
 /// Runs `exe bench transfer` on the seeds `first..first + count` of step `n` with or
@@ -429,6 +496,25 @@ mod tests {
         assert!(row.selection_median_s.is_some_and(|s| (s - 0.3).abs() < 1e-12), "{:?}", row.selection_median_s);
         assert_eq!(row.failures(), "`OUUO` x2, no crossing x1, 1 refused, 1 with a close on nothing");
         assert_eq!(Row::of(1, false, Vec::new()).failures(), "");
+    }
+
+    #[test]
+    fn the_sides_are_compared_scene_by_scene_with_the_exact_mcnemar_test() {
+        // Seeds 1-8 right with the prior, 1 and 5-9 without: 5 both, 3 with it only, 1
+        // without only, seed 10 neither; seed 11 was run with the prior only.
+        let with = (1..=11).map(|s| ended(s, "", s <= 8, 0)).collect();
+        let without = (1..=10).map(|s| ended(s, "", (5..=9).contains(&s) || s == 1, 0)).collect();
+        let bench = Bench::of(30, vec![Row::of(2, true, with), Row::of(2, false, without), Row::of(3, true, vec![])]);
+        assert_eq!(bench.paired.len(), 1, "step 3 has no side without the prior");
+        let p = &bench.paired[0];
+        assert_eq!((p.step, p.both, p.with_only, p.without_only, p.neither), (2, 5, 3, 1, 1));
+        // 2 (C(4,0) + C(4,1)) / 2^4.
+        assert!((p.p_value - 0.625).abs() < 1e-12, "{}", p.p_value);
+        // 2 (1 + 8 + 28) / 256, and an even split is no evidence either way.
+        assert!((mcnemar_exact(2, 6) - 74.0 / 256.0).abs() < 1e-12);
+        assert!((mcnemar_exact(6, 2) - 74.0 / 256.0).abs() < 1e-12);
+        assert!((mcnemar_exact(5, 5) - 1.0).abs() < 1e-12 && (mcnemar_exact(0, 0) - 1.0).abs() < 1e-12);
+        assert!(mcnemar_exact(0, 3000) < 1e-300, "no overflow far out: {}", mcnemar_exact(0, 3000));
     }
 
     #[test]
