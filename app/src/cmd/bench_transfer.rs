@@ -153,7 +153,7 @@ impl Bench {
 }
 
 /// One step's transfers with and without the prior compared on each scene both ran.
-#[derive(Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 struct Paired {
     step: u32,
     both: u64,
