@@ -117,6 +117,8 @@ struct Row {
     prior: bool,
     scenes: u64,
     success: u64,
+    /// The Wilson score interval of the success rate at 95 % (none without scenes).
+    success_interval_95: Option<[f64; 2]>,
     refused: u64,
     selection_median_s: Option<f64>,
     /// Each scene's transfer, in seed order.
@@ -190,6 +192,20 @@ fn paired(rows: &[Row]) -> Vec<Paired> {
     out
 }
 
+/// The Wilson score interval at 95 % of `success` successes in `n` trials, which stays
+/// inside [0, 1] and keeps its coverage near 0 and 1 and at small `n`.
+fn wilson_95(success: u64, n: u64) -> Option<[f64; 2]> {
+    if n == 0 {
+        return None;
+    }
+    let (z, n) = (1.959_964, n as f64);
+    let p = success as f64 / n;
+    let scale = 1.0 + z * z / n;
+    let centre = (p + z * z / (2.0 * n)) / scale;
+    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / scale;
+    Some([(centre - half).max(0.0), (centre + half).min(1.0)])
+}
+
 /// Two-sided exact McNemar p-value of `b` discordant pairs one way and `c` the other:
 /// twice the binomial(b + c, 1/2) tail at the smaller count, at most 1.
 fn mcnemar_exact(b: u64, c: u64) -> f64 {
@@ -208,11 +224,13 @@ impl Row {
     fn of(step: u32, prior: bool, transfers: Vec<Scene>) -> Self {
         let mut selection: Vec<f64> = transfers.iter().filter_map(|t| t.selection_s).collect();
         selection.sort_by(f64::total_cmp);
+        let success = transfers.iter().filter(|t| t.success).count() as u64;
         Row {
             step,
             prior,
             scenes: transfers.len() as u64,
-            success: transfers.iter().filter(|t| t.success).count() as u64,
+            success,
+            success_interval_95: wilson_95(success, transfers.len() as u64),
             refused: transfers.iter().filter(|t| t.refused.is_some()).count() as u64,
             selection_median_s: selection.get(selection.len() / 2).copied(),
             transfers,
@@ -262,11 +280,16 @@ pub fn run(args: &TransferArgs) -> Result<()> {
         println!("transfer success over {} scenes per step, library of {} demos:", args.scenes, bench.library_demos);
         for r in &bench.rows {
             println!(
-                "  step {} {:<13} {:>3}/{} succeeded ({} refused), selection median {}",
+                "  step {} {:<13} {:>3}/{} succeeded{} ({} refused), selection median {}",
                 r.step,
                 if r.prior { "with prior" } else { "without prior" },
                 r.success,
                 r.scenes,
+                r.success_interval_95.map_or_else(String::new, |[lo, hi]| format!(
+                    ", {:.0}-{:.0} % at 95 %",
+                    100.0 * lo,
+                    100.0 * hi
+                )),
                 r.refused,
                 r.selection_median_s.map_or_else(|| "-".into(), |s| format!("{s:.3} s"))
             );
@@ -495,6 +518,10 @@ mod tests {
         // The median of the four selections made: 0.1, 0.2, 0.3 and 0.4 s.
         assert!(row.selection_median_s.is_some_and(|s| (s - 0.3).abs() < 1e-12), "{:?}", row.selection_median_s);
         assert_eq!(row.failures(), "`OUUO` x2, no crossing x1, 1 refused, 1 with a close on nothing");
+        // 1 of 5: p = 0.2, the Wilson interval 0.036-0.624.
+        let [lo, hi] = row.success_interval_95.unwrap();
+        assert!((lo - 0.0362).abs() < 1e-4 && (hi - 0.6245).abs() < 1e-4, "{lo} {hi}");
+        assert!(Row::of(1, false, Vec::new()).success_interval_95.is_none());
         assert_eq!(Row::of(1, false, Vec::new()).failures(), "");
     }
 
@@ -515,6 +542,16 @@ mod tests {
         assert!((mcnemar_exact(6, 2) - 74.0 / 256.0).abs() < 1e-12);
         assert!((mcnemar_exact(5, 5) - 1.0).abs() < 1e-12 && (mcnemar_exact(0, 0) - 1.0).abs() < 1e-12);
         assert!(mcnemar_exact(0, 3000) < 1e-300, "no overflow far out: {}", mcnemar_exact(0, 3000));
+    }
+
+    #[test]
+    fn the_success_interval_is_wilsons_and_stays_in_the_unit_interval() {
+        let [lo, hi] = wilson_95(45, 50).unwrap();
+        assert!((lo - 0.7864).abs() < 1e-4 && (hi - 0.9565).abs() < 1e-4, "{lo} {hi}");
+        let [lo, hi] = wilson_95(50, 50).unwrap();
+        assert!((lo - 0.9287).abs() < 1e-4 && hi <= 1.0 && hi > 0.9999, "{lo} {hi}");
+        let [lo, hi] = wilson_95(0, 50).unwrap();
+        assert!((0.0..1e-12).contains(&lo) && (hi - 0.0713).abs() < 1e-4, "{lo} {hi}");
     }
 
     #[test]
