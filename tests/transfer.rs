@@ -126,6 +126,9 @@ fn synthesized_demos_transfer_to_a_new_scene_and_the_recording_verifies() {
     assert!(o.status.success(), "{}", text(&o));
     let knot: Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
     assert_eq!(knot["knotted"], 0, "{knot}");
+    // None of one: the Wilson interval at 95 % is 0 to 1.96² / (1 + 1.96²).
+    let hi = knot["knotted_interval_95"][1].as_f64().expect("an interval");
+    assert!(knot["knotted_interval_95"][0] == 0.0 && (hi - 0.7935).abs() < 1e-3, "{knot}");
     assert_eq!(knot["trials"][0]["seed"], 5, "{knot}");
     assert_eq!(knot["trials"][0]["steps"].as_array().map(Vec::len), Some(0), "{knot}");
     assert!(

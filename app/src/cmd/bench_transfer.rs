@@ -206,6 +206,11 @@ fn wilson_95(success: u64, n: u64) -> Option<[f64; 2]> {
     Some([(centre - half).max(0.0), (centre + half).min(1.0)])
 }
 
+/// An interval of [`wilson_95`] in words: `79-96 % at 95 %`.
+fn percent([lo, hi]: [f64; 2]) -> String {
+    format!("{:.0}-{:.0} % at 95 %", 100.0 * lo, 100.0 * hi)
+}
+
 /// Two-sided exact McNemar p-value of `b` discordant pairs one way and `c` the other:
 /// twice the binomial(b + c, 1/2) tail at the smaller count, at most 1.
 fn mcnemar_exact(b: u64, c: u64) -> f64 {
@@ -285,11 +290,7 @@ pub fn run(args: &TransferArgs) -> Result<()> {
                 if r.prior { "with prior" } else { "without prior" },
                 r.success,
                 r.scenes,
-                r.success_interval_95.map_or_else(String::new, |[lo, hi]| format!(
-                    ", {:.0}-{:.0} % at 95 %",
-                    100.0 * lo,
-                    100.0 * hi
-                )),
+                r.success_interval_95.map_or_else(String::new, |i| format!(", {}", percent(i))),
                 r.refused,
                 r.selection_median_s.map_or_else(|| "-".into(), |s| format!("{s:.3} s"))
             );
@@ -464,13 +465,23 @@ pub fn knot(args: &KnotArgs) -> Result<()> {
     }
     let right = |step: usize| trials.iter().filter(|t| t.steps.get(step).is_some_and(|r| r.outcome.success)).count();
     let knotted = trials.iter().filter(|t| t.knotted).count();
+    let interval = wilson_95(knotted as u64, trials.len() as u64);
     if args.json {
-        println!("{}", serde_json::json!({ "prior": !args.no_prior, "knotted": knotted, "trials": trials }));
+        println!(
+            "{}",
+            serde_json::json!({
+                "prior": !args.no_prior,
+                "knotted": knotted,
+                "knotted_interval_95": interval,
+                "trials": trials
+            })
+        );
     } else {
         println!(
-            "overhand knots tied from {} straight ropes{}: {knotted}; steps right: 1 in {}, 1-2 in {}",
+            "overhand knots tied from {} straight ropes{}: {knotted}{}; steps right: 1 in {}, 1-2 in {}",
             trials.len(),
             if args.no_prior { " without the prior" } else { "" },
+            interval.map_or_else(String::new, |i| format!(" ({})", percent(i))),
             right(0),
             right(1)
         );
@@ -552,6 +563,7 @@ mod tests {
         assert!((lo - 0.9287).abs() < 1e-4 && hi <= 1.0 && hi > 0.9999, "{lo} {hi}");
         let [lo, hi] = wilson_95(0, 50).unwrap();
         assert!((0.0..1e-12).contains(&lo) && (hi - 0.0713).abs() < 1e-4, "{lo} {hi}");
+        assert_eq!(percent(wilson_95(45, 50).unwrap()), "79-96 % at 95 %");
     }
 
     #[test]
