@@ -193,17 +193,20 @@ fn paired(rows: &[Row]) -> Vec<Paired> {
 }
 
 /// The Wilson score interval at 95 % of `success` successes in `n` trials, which stays
-/// inside [0, 1] and keeps its coverage near 0 and 1 and at small `n`.
+/// inside [0, 1] and keeps its coverage near 0 and 1 and at small `n`. Its bound is
+/// exactly 0 with no success and exactly 1 with no failure.
 fn wilson_95(success: u64, n: u64) -> Option<[f64; 2]> {
     if n == 0 {
         return None;
     }
-    let (z, n) = (1.959_964, n as f64);
-    let p = success as f64 / n;
-    let scale = 1.0 + z * z / n;
-    let centre = (p + z * z / (2.0 * n)) / scale;
-    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / scale;
-    Some([(centre - half).max(0.0), (centre + half).min(1.0)])
+    let (z, trials) = (1.959_964, n as f64);
+    let p = success as f64 / trials;
+    let scale = 1.0 + z * z / trials;
+    let centre = (p + z * z / (2.0 * trials)) / scale;
+    let half = z * (p * (1.0 - p) / trials + z * z / (4.0 * trials * trials)).sqrt() / scale;
+    let lo = if success == 0 { 0.0 } else { (centre - half).max(0.0) };
+    let hi = if success >= n { 1.0 } else { (centre + half).min(1.0) };
+    Some([lo, hi])
 }
 
 /// An interval of [`wilson_95`] in words: `79-96 % at 95 %`.
@@ -560,9 +563,9 @@ mod tests {
         let [lo, hi] = wilson_95(45, 50).unwrap();
         assert!((lo - 0.7864).abs() < 1e-4 && (hi - 0.9565).abs() < 1e-4, "{lo} {hi}");
         let [lo, hi] = wilson_95(50, 50).unwrap();
-        assert!((lo - 0.9287).abs() < 1e-4 && hi <= 1.0 && hi > 0.9999, "{lo} {hi}");
+        assert!((lo - 0.9287).abs() < 1e-4 && hi.to_bits() == 1.0_f64.to_bits(), "{lo} {hi}");
         let [lo, hi] = wilson_95(0, 50).unwrap();
-        assert!((0.0..1e-12).contains(&lo) && (hi - 0.0713).abs() < 1e-4, "{lo} {hi}");
+        assert!(lo.to_bits() == 0.0_f64.to_bits() && (hi - 0.0713).abs() < 1e-4, "{lo} {hi}");
         assert_eq!(percent(wilson_95(45, 50).unwrap()), "79-96 % at 95 %");
     }
 
