@@ -7,6 +7,7 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use lfd_registration::{RankParams, RpmParams, Similarity};
 use lfd_robot::IkParams;
+use lfd_robot::scene::rope::RopeStep;
 use serde::{Deserialize, Serialize};
 
 /// Everything `lfd transfer` can be told.
@@ -37,8 +38,9 @@ pub struct SelectionConfig {
     pub beta: f64,
     /// Candidates registered exactly after the screening pass.
     pub top_k: usize,
-    /// Starting rotations about the vertical axis tried per registration.
-    pub turns: usize,
+    /// Starting rotations about the vertical axis tried per registration, for steps 1,
+    /// 2 and 3: 1 anneals from the identity only, 2 also from the half turn.
+    pub turns: [usize; 3],
 }
 
 impl Default for SelectionConfig {
@@ -50,7 +52,9 @@ impl Default for SelectionConfig {
             prior: "histogram".into(),
             beta: rpm.beta,
             top_k: RankParams::default().top_k,
-            turns: rpm.turns,
+            // A straight rope's two ends look alike, so a step-1 demo fits the scene either
+            // way round, and annealing from the identity only finds the nearer one.
+            turns: [2, rpm.turns, rpm.turns],
         }
     }
 }
@@ -179,7 +183,7 @@ impl TransferConfig {
         }
         for (field, value) in [
             ("selection.top_k", s.top_k),
-            ("selection.turns", s.turns),
+            ("selection.turns", s.turns.into_iter().min().unwrap_or(0)),
             ("warp.iterations", w.iterations),
             ("execution.candidates", e.candidates),
         ] {
@@ -204,11 +208,12 @@ impl TransferConfig {
         }
     }
 
-    /// The ranking parameters; `no_prior` turns the appearance prior and score off.
+    /// The ranking parameters of scenes of `step`; `no_prior` turns the appearance prior
+    /// and score off.
     ///
     /// # Errors
     /// As [`TransferConfig::similarity`].
-    pub fn rank_params(&self, no_prior: bool) -> Result<RankParams> {
+    pub fn rank_params(&self, step: RopeStep, no_prior: bool) -> Result<RankParams> {
         let s = &self.selection;
         let prior = if no_prior { None } else { self.similarity()? };
         let exact = RpmParams {
@@ -217,7 +222,7 @@ impl TransferConfig {
             // The ranker orders by bending + weight * appearance; the ratio keeps the order
             // of the configured combination.
             appearance_weight: if prior.is_some() { s.appearance_weight / s.bending_weight } else { 0.0 },
-            turns: s.turns,
+            turns: s.turns[step as usize],
             ..RpmParams::default()
         };
         Ok(RankParams { exact, top_k: s.top_k, ..RankParams::default() })
@@ -243,6 +248,8 @@ mod tests {
             ("[selection]\nprior = \"cosine\"\n", "selection.prior"),
             ("[execution]\nmax_speed_fraction = 1.5\n", "execution.max_speed_fraction"),
             ("[selection]\ntop_k = 0\n", "selection.top_k"),
+            ("[selection]\nturns = [2, 0, 1]\n", "selection.turns"),
+            ("[selection]\nturns = 2\n", "expected an array of length 3"),
             ("[warp]\niterations = 0\n", "warp.iterations"),
             ("[warp]\nbend_final = -0.1\n", "warp.bend_final"),
         ] {
@@ -257,10 +264,22 @@ mod tests {
         let mut config = TransferConfig::default();
         config.selection.bending_weight = 2.0;
         config.selection.appearance_weight = 0.5;
-        let on = config.rank_params(false).unwrap();
+        let on = config.rank_params(RopeStep::Loop, false).unwrap();
         assert_eq!(on.exact.prior, Some(Similarity::HistogramIntersection));
         assert!((on.exact.appearance_weight - 0.25).abs() < 1e-12);
-        let off = config.rank_params(true).unwrap();
+        let off = config.rank_params(RopeStep::Loop, true).unwrap();
         assert_eq!((off.exact.prior, off.exact.appearance_weight), (None, 0.0));
+    }
+
+    #[test]
+    fn each_step_registers_from_its_own_starting_rotations() {
+        let mut config = TransferConfig::default();
+        config.selection.turns = [3, 1, 4];
+        let turns: Vec<usize> =
+            RopeStep::ALL.iter().map(|&step| config.rank_params(step, false).unwrap().exact.turns).collect();
+        assert_eq!(turns, [3, 1, 4]);
+        let defaults = TransferConfig::default();
+        assert_eq!(defaults.rank_params(RopeStep::NoCrossing, true).unwrap().exact.turns, 2);
+        assert_eq!(defaults.rank_params(RopeStep::ReadyToPull, true).unwrap().exact.turns, 1);
     }
 }

@@ -10,6 +10,7 @@ use lfd_registration::{
     Candidate, ClassProbabilities, Cloud, RankEntry, Registration, RpmParams, exact_count, rank_clouds_observed,
     register,
 };
+use lfd_robot::scene::rope::RopeStep;
 use rayon::prelude::*;
 
 use super::config::{TransferConfig, WarpConfig};
@@ -145,7 +146,8 @@ pub fn scene_cloud(scene: &Labelled) -> Result<Cloud> {
     Cloud::new(&scene.points, Some(labels), "scene").context("the test scene")
 }
 
-/// Ranks `demos` for the test `scene`; `no_prior` registers and scores without labels.
+/// Ranks `demos` for the test `scene` of `step`; `no_prior` registers and scores without
+/// labels.
 /// `progress` hears when ranking begins and of each fit as it ends (from several
 /// threads).
 ///
@@ -153,12 +155,13 @@ pub fn scene_cloud(scene: &Labelled) -> Result<Cloud> {
 /// A demo whose labels do not fit the scene's classes, or a registration error.
 pub fn select(
     scene: &Labelled,
+    step: RopeStep,
     demos: Vec<CandidateDemo>,
     config: &TransferConfig,
     no_prior: bool,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<Selection> {
-    let params = config.rank_params(no_prior)?;
+    let params = config.rank_params(step, no_prior)?;
     for c in &demos {
         if let Some((k, _)) = &c.demo.scene.cloud.probabilities
             && *k != scene.classes.len()

@@ -212,7 +212,7 @@ pub fn choose(
     let selecting = Instant::now();
     let demos = candidates(library, ROPE_TASK, Some(&seen.step.number().to_string()))?;
     progress(Progress::Stage(format!("registering {} demos of step {}", demos.len(), seen.step.number())));
-    let selection = select(&seen.labelled, demos, config, no_prior, progress)?;
+    let selection = select(&seen.labelled, seen.step, demos, config, no_prior, progress)?;
     let selection_seconds = selecting.elapsed().as_secs_f64();
     progress(Progress::Stage(format!("ranked {} demos in {selection_seconds:.2} s", selection.ranking.len())));
     let mut refused = Vec::new();
