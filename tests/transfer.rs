@@ -168,7 +168,7 @@ fn synthesized_demos_transfer_to_a_new_scene_and_the_recording_verifies() {
     assert_eq!(bench("2"), alone);
     // A bad settings file is refused once, before any job starts.
     let bad = dir.path().join("bad.toml");
-    std::fs::write(&bad, "[selection]\nbeta = -1\n").unwrap();
+    std::fs::write(&bad, "[selection]\nbeta = [10.0, -1.0, 5.0]\n").unwrap();
     let o = lfd(&[
         "bench",
         "transfer",

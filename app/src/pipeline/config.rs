@@ -34,8 +34,9 @@ pub struct SelectionConfig {
     pub appearance_weight: f64,
     /// Label similarity of the prior: `histogram` (the paper's), `kl` or `none`.
     pub prior: String,
-    /// Weight `beta` of the prior in the correspondences (paper eq. 7).
-    pub beta: f64,
+    /// Weight `beta` of the prior in the correspondences (paper eq. 7), for steps 1, 2
+    /// and 3.
+    pub beta: [f64; 3],
     /// Candidates registered exactly after the screening pass.
     pub top_k: usize,
     /// Starting rotations about the vertical axis tried per registration, for steps 1,
@@ -50,7 +51,9 @@ impl Default for SelectionConfig {
             bending_weight: 1.0,
             appearance_weight: rpm.appearance_weight,
             prior: "histogram".into(),
-            beta: rpm.beta,
+            // Step 3's free end lies 1.5-3 cm from the strand it is to pass under, where
+            // the labels are least sure; there the prior weighs half as much.
+            beta: [rpm.beta, rpm.beta, rpm.beta / 2.0],
             top_k: RankParams::default().top_k,
             // A straight rope's two ends look alike, so a step-1 demo fits the scene either
             // way round, and annealing from the identity only finds the nearer one.
@@ -160,12 +163,13 @@ impl TransferConfig {
         let s = &self.selection;
         let e = &self.execution;
         let w = &self.warp;
+        let worst_beta = s.beta.into_iter().find(|b| !(b.is_finite() && *b >= 0.0)).unwrap_or(s.beta[0]);
         for (field, value, ok) in [
             ("warp.bend_init", w.bend_init, w.bend_init > 0.0),
             ("warp.bend_final", w.bend_final, w.bend_final > 0.0),
             ("selection.bending_weight", s.bending_weight, s.bending_weight > 0.0),
             ("selection.appearance_weight", s.appearance_weight, s.appearance_weight >= 0.0),
-            ("selection.beta", s.beta, s.beta >= 0.0),
+            ("selection.beta", worst_beta, worst_beta >= 0.0),
             (
                 "execution.max_speed_fraction",
                 e.max_speed_fraction,
@@ -218,7 +222,7 @@ impl TransferConfig {
         let prior = if no_prior { None } else { self.similarity()? };
         let exact = RpmParams {
             prior,
-            beta: s.beta,
+            beta: s.beta[step as usize],
             // The ranker orders by bending + weight * appearance; the ratio keeps the order
             // of the configured combination.
             appearance_weight: if prior.is_some() { s.appearance_weight / s.bending_weight } else { 0.0 },
@@ -250,6 +254,8 @@ mod tests {
             ("[selection]\ntop_k = 0\n", "selection.top_k"),
             ("[selection]\nturns = [2, 0, 1]\n", "selection.turns"),
             ("[selection]\nturns = 2\n", "expected an array of length 3"),
+            ("[selection]\nbeta = [10.0, -1.0, 5.0]\n", "selection.beta"),
+            ("[selection]\nbeta = [10.0, nan, 5.0]\n", "selection.beta"),
             ("[warp]\niterations = 0\n", "warp.iterations"),
             ("[warp]\nbend_final = -0.1\n", "warp.bend_final"),
         ] {
@@ -272,14 +278,22 @@ mod tests {
     }
 
     #[test]
-    fn each_step_registers_from_its_own_starting_rotations() {
+    fn each_step_registers_with_its_own_starting_rotations_and_prior_weight() {
         let mut config = TransferConfig::default();
         config.selection.turns = [3, 1, 4];
-        let turns: Vec<usize> =
-            RopeStep::ALL.iter().map(|&step| config.rank_params(step, false).unwrap().exact.turns).collect();
-        assert_eq!(turns, [3, 1, 4]);
+        config.selection.beta = [1.0, 2.0, 3.0];
+        let params: Vec<(usize, f64)> = RopeStep::ALL
+            .iter()
+            .map(|&step| config.rank_params(step, false).unwrap().exact)
+            .map(|exact| (exact.turns, exact.beta))
+            .collect();
+        assert_eq!(params, [(3, 1.0), (1, 2.0), (4, 3.0)]);
         let defaults = TransferConfig::default();
-        assert_eq!(defaults.rank_params(RopeStep::NoCrossing, true).unwrap().exact.turns, 2);
-        assert_eq!(defaults.rank_params(RopeStep::ReadyToPull, true).unwrap().exact.turns, 1);
+        let (first, last) = (
+            defaults.rank_params(RopeStep::NoCrossing, true).unwrap().exact,
+            defaults.rank_params(RopeStep::ReadyToPull, true).unwrap().exact,
+        );
+        assert_eq!((first.turns, last.turns), (2, 1));
+        assert!((first.beta - 10.0).abs() < 1e-12 && (last.beta - 5.0).abs() < 1e-12, "{} {}", first.beta, last.beta);
     }
 }
