@@ -259,6 +259,49 @@ fn chained_demonstrations_record_each_step_from_the_rope_the_step_before_left() 
     }
 }
 
+#[test]
+fn steps_synthesised_side_by_side_keep_the_demos_one_process_keeps() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, jobs: &str| {
+        let library = dir.path().join(name);
+        let lib = library.to_str().unwrap();
+        let o = lfd(&["demos", "synthesize", "--library", lib, "--count", "1", "--tries", "2", "--jobs", jobs]);
+        assert!(o.status.success(), "{}", text(&o));
+        let (entries, unreadable) = Library::new(&library).entries().expect("the library");
+        assert!(unreadable.is_empty());
+        let mut ids: Vec<String> = entries.iter().map(|e| e.info.id.clone()).collect();
+        ids.sort();
+        let summaries: Vec<String> =
+            String::from_utf8_lossy(&o.stdout).lines().filter(|l| l.starts_with("step ")).map(String::from).collect();
+        // Each scene's line, the library's path left out.
+        let mut scenes: Vec<String> = String::from_utf8_lossy(&o.stderr)
+            .lines()
+            .filter(|l| l.starts_with("seed "))
+            .map(|l| l.replace(lib, "LIB"))
+            .collect();
+        scenes.sort();
+        (ids, summaries, scenes)
+    };
+    let (one, two) = (run("one", "1"), run("two", "2"));
+    assert_eq!(one, two);
+    let (ids, summaries, scenes) = one;
+    // Steps 1 and 2 keep one demo each from these seeds; the comparison is not of nothing.
+    assert!(ids.len() >= 2, "{ids:?}");
+    assert_eq!(summaries.len(), 3, "{summaries:?}");
+    assert!(summaries.iter().zip(1..).all(|(l, n)| l.starts_with(&format!("step {n}: "))), "{summaries:?}");
+    // Two scenes at most per step (--count 1 × --tries 2), every one reported.
+    assert!((3..=6).contains(&scenes.len()), "{scenes:?}");
+    for id in &ids {
+        let step = id.strip_prefix("rope-step").and_then(|r| r.get(..1)).expect("a step in the id");
+        assert!(scenes.iter().any(|l| l.contains(&format!("kept LIB/rope-overhand/{step}/{id}.mcap"))), "{id}");
+    }
+    // Jobs share out steps: whole chains are not split.
+    let o =
+        lfd(&["demos", "synthesize", "--library", dir.path().join("c").to_str().unwrap(), "--chain", "--jobs", "2"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--jobs"), "{}", text(&o));
+}
+
 /// A library with one step-1 demo whose gripper path runs just above the table 3 m to the
 /// robot's left, beyond either arm's reach wherever the warp takes it.
 fn library_with_an_unreachable_demo(root: &Path) {

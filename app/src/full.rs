@@ -17,6 +17,7 @@ mod output_dir;
 mod patch_labels;
 mod pipeline;
 mod ply;
+mod pool;
 mod rates;
 mod registration_cli;
 mod rpm_args;

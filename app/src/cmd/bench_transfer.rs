@@ -3,7 +3,6 @@
 //! `lfd bench knot`: the three steps chained from straight ropes.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result};
 use lfd_appearance::cnn::PatchNet;
@@ -19,6 +18,7 @@ use crate::pipeline::chain::tie;
 use crate::pipeline::config::TransferConfig;
 use crate::pipeline::transfer::{TestScene, transfer};
 use crate::pipeline::viz::{Sink, Viz};
+use crate::pool;
 use crate::rates::{mcnemar_exact, percent, wilson_95};
 
 /// Arguments of `lfd bench transfer`.
@@ -334,29 +334,12 @@ fn in_jobs(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
             work.extend(slices.iter().map(|&(first, count)| (n, prior, first, count)));
         }
     }
-    // Each worker takes the next piece of work until none is left; the results come
-    // back with their piece's index.
-    let next = AtomicUsize::new(0);
-    let mut done: Vec<(usize, Result<Bench>)> = std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..args.jobs)
-            .map(|_| {
-                scope.spawn(|| {
-                    let mut mine = Vec::new();
-                    loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        let Some(piece) = work.get(i) else { return mine };
-                        mine.push((i, job(&exe, &library, args.config.as_deref(), *piece)));
-                    }
-                })
-            })
-            .collect();
-        workers.into_iter().flat_map(|w| w.join().unwrap_or_default()).collect()
-    });
-    done.sort_by_key(|(i, _)| *i);
+    let workers = usize::try_from(args.jobs).unwrap_or(usize::MAX);
+    let done = pool::in_turn(workers, &work, |&piece| job(&exe, &library, args.config.as_deref(), piece));
     anyhow::ensure!(done.len() == work.len(), "{} of {} jobs reported", done.len(), work.len());
     let mut rows: Vec<Row> = Vec::new();
     let mut library_demos = 0;
-    for (_, result) in done {
+    for result in done {
         let bench = result?;
         library_demos = bench.library_demos;
         for row in bench.rows {

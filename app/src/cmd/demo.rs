@@ -86,6 +86,8 @@ pub fn run(args: &Args) -> Result<()> {
             tries: 4,
             model: PathBuf::from(ROPE_MODEL),
             chain: false,
+            // The steps side by side: the demos are the same either way.
+            jobs: std::thread::available_parallelism().map_or(1, |n| n.get().min(RopeStep::ALL.len())) as u64,
         };
         synthesize::run(&library, &synth)?;
     } else {

@@ -2,10 +2,12 @@
 //! into the library, each kept only when the rope ends as its step should.
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
 
-use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
+use anyhow::{Context, Result, bail, ensure};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use lfd_appearance::cnn::PatchNet;
 use lfd_demos::Library;
 use lfd_robot::pr2::Pr2;
@@ -14,6 +16,7 @@ use lfd_robot::sim::WorldConfig;
 use lfd_robot::sim::pybullet::PyBullet;
 
 use crate::pipeline::synthesize::{Attempt, ROPE_TASK, demonstrate, demonstrate_chain};
+use crate::pool;
 
 /// The shipped rope model.
 pub const ROPE_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../appearance/models/rope.safetensors");
@@ -45,6 +48,10 @@ pub struct Args {
     /// step of every chain that comes out right is kept.
     #[arg(long, conflicts_with = "step")]
     pub chain: bool,
+    /// Steps demonstrated at once, each in a process of its own on the seeds a single
+    /// process gives it (the library takes concurrent writers): the same demos, sooner.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256), conflicts_with = "chain")]
+    pub jobs: u64,
 }
 
 /// Runs `lfd demos synthesize`; returns the demos kept per step.
@@ -60,13 +67,17 @@ pub fn run(library: &Library, args: &Args) -> Result<Vec<(RopeStep, usize)>> {
         None => RopeStep::ALL.to_vec(),
         Some(n) => vec![RopeStep::from_number(n)?],
     };
-    let model = PatchNet::load(&args.model)?;
-    let config = WorldConfig::default();
-    let mut sim = PyBullet::new(Pr2::builtin()?, config.clone()).context("starting the simulator")?;
-    let kept = if args.chain {
-        chains(&mut sim, library, &model, args, &config)?
+    let kept = if args.jobs > 1 && steps.len() > 1 && !args.chain {
+        in_jobs(library, args, &steps)?
     } else {
-        one_step_at_a_time(&mut sim, library, &model, &steps, args, &config)?
+        let model = PatchNet::load(&args.model)?;
+        let config = WorldConfig::default();
+        let mut sim = PyBullet::new(Pr2::builtin()?, config.clone()).context("starting the simulator")?;
+        if args.chain {
+            chains(&mut sim, library, &model, args, &config)?
+        } else {
+            one_step_at_a_time(&mut sim, library, &model, &steps, args, &config)?
+        }
     };
     // The index knows every new demo, so later readers change nothing in the library.
     library.entries()?;
@@ -86,12 +97,11 @@ fn one_step_at_a_time(
 ) -> Result<Vec<(RopeStep, usize)>> {
     let mut kept_per_step = Vec::new();
     for (k, &step) in steps.iter().enumerate() {
-        let tries = (args.count * args.tries).max(1);
+        let tries = scenes_tried(args);
         let bar = progress(args.count, &format!("step {}", step.number()), "kept");
         let (mut kept, mut wrong, mut skipped) = (0, 0, 0);
-        // Seeds of different steps do not overlap.
-        let first = args.seed + k as u64 * tries as u64;
-        for seed in first..first + tries as u64 {
+        let first = first_seed(args, k);
+        for seed in first..first + tries {
             if kept == args.count {
                 break;
             }
@@ -108,13 +118,90 @@ fn one_step_at_a_time(
         }
         bar.finish_and_clear();
         println!(
-            "step {}: {kept} demos kept, {wrong} discarded for a wrong outcome, {skipped} scenes not demonstrable",
-            step.number()
+            "step {}: {kept} demos kept from {} scenes, {wrong} discarded for a wrong outcome, {skipped} not demonstrable",
+            step.number(),
+            kept + wrong + skipped
         );
         kept_per_step.push((step, kept));
     }
     Ok(kept_per_step)
 }
+
+/// How many scenes a step tries at most (with `--chain`, how many ropes the chains).
+fn scenes_tried(args: &Args) -> u64 {
+    (args.count * args.tries).max(1) as u64
+}
+
+/// The first seed of the `k`-th step demonstrated: seeds of different steps do not
+/// overlap.
+fn first_seed(args: &Args, k: usize) -> u64 {
+    args.seed + k as u64 * scenes_tried(args)
+}
+
+/// `steps` in up to `args.jobs` processes of this program at once, each demonstrating
+/// one step on the seeds [`one_step_at_a_time`] gives it; their lines pass through as
+/// they come, under a bar per step, and their summaries follow in step order.
+fn in_jobs(library: &Library, args: &Args, steps: &[RopeStep]) -> Result<Vec<(RopeStep, usize)>> {
+    let exe = std::env::current_exe().context("finding this program to start the jobs")?;
+    let bars = MultiProgress::new();
+    let work: Vec<(u64, RopeStep)> = steps.iter().enumerate().map(|(k, &step)| (first_seed(args, k), step)).collect();
+    let workers = usize::try_from(args.jobs).unwrap_or(usize::MAX);
+    let done = pool::in_turn(workers, &work, |&(first, step)| step_job(&exe, library.root(), args, first, step, &bars));
+    ensure!(done.len() == work.len(), "{} of {} jobs reported", done.len(), work.len());
+    let mut kept = Vec::new();
+    for result in done {
+        let (step, n, summary) = result?;
+        println!("{summary}");
+        kept.push((step, n));
+    }
+    Ok(kept)
+}
+
+/// Runs `exe demos synthesize` on `step` from seed `first` into the library `root`,
+/// relaying its lines; the step, the demos it kept and its summary line.
+fn step_job(
+    exe: &Path,
+    root: &Path,
+    args: &Args,
+    first: u64,
+    step: RopeStep,
+    bars: &MultiProgress,
+) -> Result<(RopeStep, usize, String)> {
+    let name = format!("the job of step {}", step.number());
+    let mut child = Command::new(exe)
+        .args(["demos", "synthesize", "--step", &step.number().to_string(), "--seed", &first.to_string()])
+        .args(["--count", &args.count.to_string(), "--tries", &args.tries.to_string()])
+        .arg("--model")
+        .arg(&args.model)
+        .arg("--library")
+        .arg(root)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .with_context(|| format!("{name}: starting {}", exe.display()))?;
+    let bar = bars.add(progress(args.count, &format!("step {}", step.number()), "kept"));
+    let mut kept = 0;
+    // Its bar is hidden (no terminal), so each scene comes as one line on stderr.
+    if let Some(lines) = child.stderr.take() {
+        for line in BufReader::new(lines).lines() {
+            let line = line.with_context(|| format!("{name}: reading its lines"))?;
+            if line.split_once(": ").is_some_and(|(_, what)| what.starts_with(KEPT)) {
+                kept += 1;
+                bar.inc(1);
+            }
+            say(&bar, line);
+        }
+    }
+    let o = child.wait_with_output().with_context(|| format!("{name}: waiting for it"))?;
+    bar.finish_and_clear();
+    ensure!(o.status.success(), "{name}: {}", o.status);
+    let out = String::from_utf8_lossy(&o.stdout);
+    let summary = out.lines().find(|l| l.starts_with("step ")).with_context(|| format!("{name}: no summary"))?;
+    Ok((step, kept, summary.to_owned()))
+}
+
+/// How the line of a scene whose demo was kept goes on after the seed.
+const KEPT: &str = "kept ";
 
 /// Whole chains from straight ropes until `args.count` of them reach the knot or
 /// `count × tries` ropes were tried; the demos kept per step.
@@ -128,7 +215,7 @@ fn chains(
     let bar = progress(args.count, "chains", "knotted");
     let mut kept = RopeStep::ALL.map(|step| (step, 0));
     let mut knotted = 0;
-    for seed in args.seed..args.seed + (args.count * args.tries).max(1) as u64 {
+    for seed in args.seed..args.seed + scenes_tried(args) {
         if knotted == args.count {
             break;
         }
@@ -157,7 +244,7 @@ fn chains(
 /// What became of a scene, in words.
 fn describe(attempt: &Attempt) -> String {
     match attempt {
-        Attempt::Kept(path, outcome) => format!("kept {} (`{}`)", path.display(), outcome.pattern),
+        Attempt::Kept(path, outcome) => format!("{KEPT}{} (`{}`)", path.display(), outcome.pattern),
         Attempt::WrongOutcome(outcome) => {
             format!("discarded, the rope ended `{}` (goal `{}`)", outcome.pattern, outcome.goal)
         }
