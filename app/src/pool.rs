@@ -4,7 +4,8 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// `run` applied to every piece of `work` by at most `workers` threads at once, each
-/// taking the next piece when it is done with one; the results in the order of `work`.
+/// taking the next piece when it is done with one; the results in the order of `work`,
+/// one for each piece.
 pub fn in_turn<T: Sync, R: Send>(workers: usize, work: &[T], run: impl Fn(&T) -> R + Sync) -> Vec<R> {
     let next = AtomicUsize::new(0);
     let mut done: Vec<(usize, R)> = std::thread::scope(|scope| {
@@ -20,8 +21,8 @@ pub fn in_turn<T: Sync, R: Send>(workers: usize, work: &[T], run: impl Fn(&T) ->
                 })
             })
             .collect();
-        // A worker that panicked loses its results; the caller sees fewer than asked.
-        threads.into_iter().flat_map(|t| t.join().unwrap_or_default()).collect()
+        // A worker's panic is the caller's: no result goes missing without one.
+        threads.into_iter().flat_map(|t| t.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))).collect()
     });
     done.sort_by_key(|(i, _)| *i);
     done.into_iter().map(|(_, r)| r).collect()
@@ -58,5 +59,12 @@ mod tests {
         assert_eq!(out, vec![2, 3]);
         assert!(threads.lock().unwrap().len() <= 2);
         assert!(in_turn(4, &[] as &[u8], |&w| w).is_empty());
+    }
+
+    #[test]
+    fn a_worker_that_panics_panics_the_caller() {
+        let caught =
+            std::panic::catch_unwind(|| in_turn(2, &[1, 2, 3], |&w| if w == 2 { panic!("piece {w}") } else { w }));
+        assert!(caught.is_err());
     }
 }

@@ -336,7 +336,6 @@ fn in_jobs(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
     }
     let workers = usize::try_from(args.jobs).unwrap_or(usize::MAX);
     let done = pool::in_turn(workers, &work, |&piece| job(&exe, &library, args.config.as_deref(), piece));
-    anyhow::ensure!(done.len() == work.len(), "{} of {} jobs reported", done.len(), work.len());
     let mut rows: Vec<Row> = Vec::new();
     let mut library_demos = 0;
     for result in done {

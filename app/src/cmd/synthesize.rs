@@ -127,7 +127,7 @@ fn one_step_at_a_time(
     Ok(kept_per_step)
 }
 
-/// How many scenes a step tries at most (with `--chain`, how many ropes the chains).
+/// How many scenes a step tries at most (with `--chain`, how many ropes are tried).
 fn scenes_tried(args: &Args) -> u64 {
     (args.count * args.tries).max(1) as u64
 }
@@ -147,7 +147,6 @@ fn in_jobs(library: &Library, args: &Args, steps: &[RopeStep]) -> Result<Vec<(Ro
     let work: Vec<(u64, RopeStep)> = steps.iter().enumerate().map(|(k, &step)| (first_seed(args, k), step)).collect();
     let workers = usize::try_from(args.jobs).unwrap_or(usize::MAX);
     let done = pool::in_turn(workers, &work, |&(first, step)| step_job(&exe, library.root(), args, first, step, &bars));
-    ensure!(done.len() == work.len(), "{} of {} jobs reported", done.len(), work.len());
     let mut kept = Vec::new();
     for result in done {
         let (step, n, summary) = result?;
