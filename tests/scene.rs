@@ -117,6 +117,20 @@ fn scene_check_reports_a_tampered_scene_and_bad_fields() {
     let o = lfd(&["scene", "check", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o).1.contains("truth.centre_line[3]"), "{}", text(&o).1);
+    // A centre line the simulated rope cannot be laid along, and no stored pattern.
+    let mut short = scene.clone();
+    short["truth"]["centre_line"] = Value::from(vec![vec![0.5, 0.0, 0.71]; 12]);
+    std::fs::write(&path, serde_json::to_vec(&short).unwrap()).unwrap();
+    let o = lfd(&["scene", "check", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("field `truth.centre_line`: 41 points expected"), "{}", text(&o).1);
+    let mut unsaid = scene.clone();
+    unsaid["truth"]["centre_line"][3] = Value::from(vec![0.5, 0.0, 0.71]);
+    unsaid["truth"].as_object_mut().unwrap().remove("pattern");
+    std::fs::write(&path, serde_json::to_vec(&unsaid).unwrap()).unwrap();
+    let o = lfd(&["scene", "check", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("field `truth.pattern`"), "{}", text(&o).1);
     std::fs::write(&path, "{").unwrap();
     let o = lfd(&["scene", "check", out.to_str().unwrap()]);
     assert!(text(&o).1.contains("scene.json"), "{}", text(&o).1);

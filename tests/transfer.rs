@@ -120,21 +120,13 @@ fn synthesized_demos_transfer_to_a_new_scene_and_the_recording_verifies() {
     assert!(verify.status.success(), "rerun rrd verify: {}", text(&verify));
     assert_eq!(snapshot(&library), before, "a transfer changed the library");
 
-    // Chaining the steps from a straight rope: with no step-1 demos the trial ends at
-    // step 1, refused with the library's reason, and the library is untouched.
+    // Chaining the steps from a straight rope needs demos of every step: with none of
+    // step 1 the benchmark stops with the library's reason (not a count of refusals),
+    // and the library is untouched.
     let o = lfd(&["bench", "knot", "--library", lib, "--trials", "1", "--seed", "5", "--json"]);
-    assert!(o.status.success(), "{}", text(&o));
-    let knot: Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
-    assert_eq!(knot["knotted"], 0, "{knot}");
-    // None of one: the Wilson interval at 95 % is 0 to 1.96² / (1 + 1.96²).
-    let hi = knot["knotted_interval_95"][1].as_f64().expect("an interval");
-    assert!(knot["knotted_interval_95"][0] == 0.0 && (hi - 0.7935).abs() < 1e-3, "{knot}");
-    assert_eq!(knot["trials"][0]["seed"], 5, "{knot}");
-    assert_eq!(knot["trials"][0]["steps"].as_array().map(Vec::len), Some(0), "{knot}");
-    assert!(
-        knot["trials"][0]["refused"].as_str().is_some_and(|why| why.starts_with("step 1:") && why.contains("no demos")),
-        "{knot}"
-    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(o.stdout.is_empty(), "no report for a benchmark that could not run: {}", text(&o));
+    assert!(text(&o).contains("rope 5, step 1") && text(&o).contains("no demos"), "{}", text(&o));
     assert_eq!(snapshot(&library), before, "the knot benchmark changed the library");
 
     // Without the prior the ranking carries no appearance term.
@@ -237,7 +229,7 @@ fn chained_demonstrations_record_each_step_from_the_rope_the_step_before_left() 
     }
     // The kept steps, and nothing else, are in the library. Step 1 starts from the
     // generated scene of its seed; no generator lays out the rope of a later step again.
-    let (entries, unreadable) = Library::new(&library).entries().expect("the library");
+    let (entries, unreadable) = Library::new(&library).entries();
     assert!(unreadable.is_empty());
     let mut ids: Vec<String> = entries.iter().map(|e| e.info.id.clone()).collect();
     ids.sort();
@@ -267,7 +259,7 @@ fn steps_synthesised_side_by_side_keep_the_demos_one_process_keeps() {
         let lib = library.to_str().unwrap();
         let o = lfd(&["demos", "synthesize", "--library", lib, "--count", "1", "--tries", "2", "--jobs", jobs]);
         assert!(o.status.success(), "{}", text(&o));
-        let (entries, unreadable) = Library::new(&library).entries().expect("the library");
+        let (entries, unreadable) = Library::new(&library).entries();
         assert!(unreadable.is_empty());
         let mut ids: Vec<String> = entries.iter().map(|e| e.info.id.clone()).collect();
         ids.sort();
@@ -303,8 +295,9 @@ fn steps_synthesised_side_by_side_keep_the_demos_one_process_keeps() {
 }
 
 /// A library with one step-1 demo whose gripper path runs just above the table 3 m to the
-/// robot's left, beyond either arm's reach wherever the warp takes it.
-fn library_with_an_unreachable_demo(root: &Path) {
+/// robot's left, beyond either arm's reach wherever the warp takes it; its cloud carries
+/// the rope's four class probabilities when `labelled`.
+fn library_with_an_unreachable_demo(root: &Path, labelled: bool) {
     let library = Library::new(root);
     let points: Vec<[f32; 3]> =
         (0..40).map(|i| [0.6 + 0.03 * (i % 2) as f32, -0.45 + 0.025 * i as f32, 0.707]).collect();
@@ -315,7 +308,7 @@ fn library_with_an_unreachable_demo(root: &Path) {
         cloud: Cloud {
             rgb: vec![[230, 200, 140]; points.len()],
             pixels: vec![[1, 1]; points.len()],
-            probabilities: Some((4, points.iter().flat_map(|_| [0.1, 0.1, 0.7, 0.1]).collect())),
+            probabilities: labelled.then(|| (4, points.iter().flat_map(|_| [0.1, 0.1, 0.7, 0.1]).collect())),
             points,
         },
     };
@@ -342,16 +335,32 @@ fn library_with_an_unreachable_demo(root: &Path) {
         w.push("left", sample).expect("a sample");
     }
     w.finish().expect("finishing");
-    library.entries().expect("indexing");
+    library.reindex();
 }
 
 #[test]
 fn transfer_refuses_what_it_cannot_do() {
     let dir = tempfile::tempdir().unwrap();
     let empty = dir.path().join("empty");
-    let o = lfd(&["transfer", "--generate", "rope:1:3", "--library", empty.to_str().unwrap()]);
+    // A transfer that fails leaves an earlier recording of the name it was to save as it
+    // was, and nothing beside it.
+    let saved = dir.path().join("saved");
+    std::fs::create_dir(&saved).unwrap();
+    std::fs::write(saved.join("run.rrd"), b"an earlier run").unwrap();
+    let rrd = saved.join("run.rrd");
+    let o = lfd(&[
+        "transfer",
+        "--generate",
+        "rope:1:3",
+        "--library",
+        empty.to_str().unwrap(),
+        "--save",
+        rrd.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).contains("has no demos of task `rope-overhand` step 1"), "{}", text(&o));
+    assert_eq!(std::fs::read(&rrd).unwrap(), b"an earlier run");
+    assert_eq!(std::fs::read_dir(&saved).unwrap().count(), 1, "a partial recording was left");
 
     let towel = dir.path().join("towel");
     let o =
@@ -366,12 +375,29 @@ fn transfer_refuses_what_it_cannot_do() {
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o).contains("--connect 127.0.0.1:9: no Rerun viewer is listening there"), "{}", text(&o));
 
+    // Command-line mistakes are usage errors (exit 2), named by their flag.
     let o = lfd(&["transfer", "--generate", "rope:4:1", "--library", empty.to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(text(&o).contains("rope step `4`"), "{}", text(&o));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("--generate rope:4:1: ") && text(&o).contains("rope step `4`"), "{}", text(&o));
+    let o = lfd(&["bench", "transfer", "--step", "4", "--library", empty.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("--step"), "{}", text(&o));
+    let o = lfd(&["bench", "knot", "--seed", "18446744073709551615", "--library", empty.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("--seed 18446744073709551615: the seeds of 20 ropes"), "{}", text(&o));
+
+    // With the prior, a demo without labels is refused by name rather than ranked with
+    // no appearance term; without the prior it is ranked.
+    let unlabelled = dir.path().join("unlabelled");
+    library_with_an_unreachable_demo(&unlabelled, false);
+    let o = lfd(&["transfer", "--generate", "rope:1:3", "--library", unlabelled.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("out-of-reach.mcap: demo `out-of-reach` has no class probabilities"), "{}", text(&o));
+    let o = lfd(&["transfer", "--generate", "rope:1:3", "--library", unlabelled.to_str().unwrap(), "--no-prior"]);
+    assert!(text(&o).contains("transferring demo `out-of-reach`: nothing was executed"), "{}", text(&o));
 
     let high = dir.path().join("high");
-    library_with_an_unreachable_demo(&high);
+    library_with_an_unreachable_demo(&high, true);
     let before = snapshot(&high);
     let o = lfd(&["transfer", "--generate", "rope:1:3", "--library", high.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));

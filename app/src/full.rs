@@ -21,6 +21,7 @@ mod pool;
 mod rates;
 mod registration_cli;
 mod rpm_args;
+mod seeds;
 mod tui;
 mod warpfile;
 

@@ -1,6 +1,6 @@
 //! Success rates and their comparison, for the benchmarks that count successes: the
 //! Wilson score interval of a rate and the exact McNemar test of two rates measured on
-//! the same trials.
+//! the same trials; and the median of the times they report.
 
 /// The Wilson score interval at 95 % of `success` successes in `n` trials, which stays
 /// inside [0, 1] and keeps its coverage near 0 and 1 and at small `n`. Its bound is
@@ -17,6 +17,17 @@ pub fn wilson_95(success: u64, n: u64) -> Option<[f64; 2]> {
     let lo = if success == 0 { 0.0 } else { (centre - half).max(0.0) };
     let hi = if success >= n { 1.0 } else { (centre + half).min(1.0) };
     Some([lo, hi])
+}
+
+/// The median of `sorted` (ascending): its middle value, or the mean of its two middle
+/// values; `None` when empty.
+pub fn median(sorted: &[f64]) -> Option<f64> {
+    let n = sorted.len();
+    match n {
+        0 => None,
+        _ if n % 2 == 1 => Some(sorted[n / 2]),
+        _ => Some(0.5 * (sorted[n / 2 - 1] + sorted[n / 2])),
+    }
 }
 
 /// An interval of [`wilson_95`] in words: `79-96 % at 95 %`.
@@ -59,5 +70,12 @@ mod tests {
         assert!((mcnemar_exact(6, 2) - 74.0 / 256.0).abs() < 1e-12);
         assert!((mcnemar_exact(5, 5) - 1.0).abs() < 1e-12 && (mcnemar_exact(0, 0) - 1.0).abs() < 1e-12);
         assert!(mcnemar_exact(0, 3000) < 1e-300, "no overflow far out: {}", mcnemar_exact(0, 3000));
+    }
+
+    #[test]
+    fn the_median_of_an_even_count_is_the_mean_of_the_middle_two() {
+        assert_eq!(median(&[]), None);
+        assert!(median(&[0.1, 0.2, 0.7]).is_some_and(|m| (m - 0.2).abs() < 1e-15));
+        assert!(median(&[0.5, 1.0, 2.0, 9.0]).is_some_and(|m| (m - 1.5).abs() < 1e-15));
     }
 }

@@ -15,8 +15,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::DemoError;
 use crate::format::{self, METADATA_NAME};
-use crate::model::{DemoInfo, Scene, check_name};
-use crate::read::{Recovered, recover};
+use crate::model::{DemoInfo, Scene, Source, check_name};
+use crate::read::{Recovered, read_partial_bytes, recover};
 use crate::write::{ArmSpec, DemoWriter, PARTIAL_SUFFIX};
 
 /// The index file's name.
@@ -100,11 +100,46 @@ impl Library {
     /// [`DemoWriter::create`].
     pub fn record(&self, info: DemoInfo, scene: Scene, arms: &[ArmSpec]) -> Result<DemoWriter, DemoError> {
         info.validate()?;
-        if let Some(existing) = self.demo_files().into_iter().find(|p| file_id(p).as_deref() == Some(info.id.as_str()))
-        {
+        if let Some(existing) = self.finished(&info.id) {
             return Err(DemoError::Exists { path: existing });
         }
         DemoWriter::create(&self.path_for(&info), info, scene, arms)
+    }
+
+    /// The finished demo file of this id, wherever in the tree it is.
+    #[must_use]
+    pub fn finished(&self, id: &str) -> Option<PathBuf> {
+        self.demo_files().into_iter().find(|p| file_id(p).as_deref() == Some(id))
+    }
+
+    /// Removes what a scripted recording of `info` cut short left where `info` would be
+    /// recorded (its `<id>.mcap.partial`, its writer gone), so that it can be performed
+    /// again: a scripted demo whose outcome was never judged is not one to recover. A
+    /// recording of another source is left for [`Library::recover_all`], and so is one
+    /// of a newer format; one that kept not even its scene holds nothing to recover and
+    /// goes too. Returns whether a file was removed.
+    ///
+    /// # Errors
+    /// [`DemoError::Busy`] while its writer is alive; [`DemoError::Io`].
+    pub fn discard_unfinished_scripted(&self, info: &DemoInfo) -> Result<bool, DemoError> {
+        let partial = crate::write::partial_path(&self.path_for(info));
+        let file = match File::options().read(true).write(true).open(&partial) {
+            Ok(file) => file,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(false),
+            Err(e) => return Err(DemoError::Io { path: partial, action: "opening the recording", source: e }),
+        };
+        crate::write::lock_recording(&file, &partial)?;
+        let bytes = std::fs::read(&partial).map_err(DemoError::io(&partial, "reading the recording"))?;
+        let discard = match read_partial_bytes(&bytes, &partial) {
+            Ok(demo) => demo.info.source == Source::Scripted,
+            Err(e) => matches!(e, DemoError::Corrupt { .. }),
+        };
+        if discard {
+            drop(file);
+            std::fs::remove_file(&partial).map_err(DemoError::io(&partial, "removing the unfinished recording"))?;
+            crate::write::sync_dir(&partial)?;
+        }
+        Ok(discard)
     }
 
     /// Changes the task, step and notes of the demo `writer` is recording, before it is
@@ -158,11 +193,10 @@ impl Library {
     }
 
     /// Every demo, from the index where it is fresh, reading the files that changed, and
-    /// the files that could not be read. Rewrites the index when anything changed.
-    ///
-    /// # Errors
-    /// [`DemoError::Io`] when the index cannot be written.
-    pub fn entries(&self) -> Result<(Vec<Entry>, Vec<Unreadable>), DemoError> {
+    /// the files that could not be read. Rewrites the index when anything changed and it
+    /// can be written (the index is a cache: a read-only library is read all the same).
+    #[must_use]
+    pub fn entries(&self) -> (Vec<Entry>, Vec<Unreadable>) {
         let index_path = self.root.join(INDEX);
         let old: Index = std::fs::read(&index_path)
             .ok()
@@ -177,22 +211,30 @@ impl Library {
             let Ok((size, mtime_ns)) = stat(path) else { continue };
             match cached.get(&relative) {
                 Some(e) if e.size == size && e.mtime_ns == mtime_ns => entries.push(e.clone()),
-                _ => {
-                    changed = true;
-                    match read_entry(path) {
-                        Ok((info, duration_ns, messages)) => {
-                            entries.push(Entry { info, duration_ns, messages, path: relative, size, mtime_ns });
-                        }
-                        Err(error) => unreadable.push(Unreadable { path: path.clone(), error }),
+                // An unreadable file is not indexed: only a cached entry it replaces (which
+                // the count below notices) changes the index.
+                _ => match read_entry(path) {
+                    Ok((info, duration_ns, messages)) => {
+                        changed = true;
+                        entries.push(Entry { info, duration_ns, messages, path: relative, size, mtime_ns });
                     }
-                }
+                    Err(error) => unreadable.push(Unreadable { path: path.clone(), error }),
+                },
             }
         }
         changed |= entries.len() != old.entries.len();
         if changed && self.root.is_dir() {
-            self.write_index(&Index { version: INDEX_VERSION, entries: entries.clone() })?;
+            // The index is a cache: a library it cannot be written to (read-only, full) is
+            // still read, from the files.
+            let _ = self.write_index(&Index { version: INDEX_VERSION, entries: entries.clone() });
         }
-        Ok((entries, unreadable))
+        (entries, unreadable)
+    }
+
+    /// Brings the index up to date with the files, as [`Library::entries`] does on the
+    /// way, so that later readers of a library just written find it fresh.
+    pub fn reindex(&self) {
+        let _ = self.entries();
     }
 
     fn write_index(&self, index: &Index) -> Result<(), DemoError> {
@@ -218,13 +260,17 @@ impl Library {
     /// The demo with this id.
     ///
     /// # Errors
-    /// [`DemoError::NotFound`], or as [`Library::entries`].
+    /// [`DemoError::NotFound`], or why the file of that id cannot be read.
     pub fn find(&self, id: &str) -> Result<Entry, DemoError> {
-        let (entries, _) = self.entries()?;
-        entries
-            .into_iter()
-            .find(|e| e.info.id == id)
-            .ok_or_else(|| DemoError::NotFound { id: id.to_owned(), library: self.root.clone() })
+        let (entries, unreadable) = self.entries();
+        if let Some(entry) = entries.into_iter().find(|e| e.info.id == id) {
+            return Ok(entry);
+        }
+        // A file of that name that cannot be read says why, rather than "no such demo".
+        match unreadable.into_iter().find(|u| file_id(&u.path).as_deref() == Some(id)) {
+            Some(u) => Err(u.error),
+            None => Err(DemoError::NotFound { id: id.to_owned(), library: self.root.clone() }),
+        }
     }
 
     /// The absolute path of an entry.
@@ -233,8 +279,9 @@ impl Library {
         self.root.join(&entry.path)
     }
 
-    /// Moves the demo to the trash (`<root>/.trash/<task>/<step>/`), from where moving it
-    /// back restores it. Returns where it went.
+    /// Moves the demo to the trash (`<root>/.trash/<task>/<step>/`, as `<id>.mcap`, or
+    /// `<id>.N.mcap` beside an earlier one of that id), from where moving it back as
+    /// `<id>.mcap` restores it. A trashed file is never replaced. Returns where it went.
     ///
     /// # Errors
     /// [`DemoError::NotFound`] or [`DemoError::Io`].
@@ -244,15 +291,20 @@ impl Library {
         let from = self.absolute(&entry);
         let dir = self.root.join(TRASH).join(&entry.info.task).join(&entry.info.step);
         std::fs::create_dir_all(&dir).map_err(DemoError::io(&dir, "creating the trash folder"))?;
-        let mut to = dir.join(format!("{id}.mcap"));
-        let mut n = 1;
-        while to.exists() {
-            to = dir.join(format!("{id}.{n}.mcap"));
-            n += 1;
-        }
-        std::fs::rename(&from, &to).map_err(DemoError::io(&from, "moving the demo to the trash"))?;
+        // Linked under a free name (a link never replaces a file), then unlinked here.
+        let mut n = 0;
+        let to = loop {
+            let to = dir.join(if n == 0 { format!("{id}.mcap") } else { format!("{id}.{n}.mcap") });
+            match std::fs::hard_link(&from, &to) {
+                Ok(()) => break to,
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => n += 1,
+                Err(e) => return Err(DemoError::Io { path: from, action: "moving the demo to the trash", source: e }),
+            }
+        };
+        crate::write::sync_dir(&to)?;
+        std::fs::remove_file(&from).map_err(DemoError::io(&from, "moving the demo to the trash"))?;
         crate::write::sync_dir(&from)?;
-        self.entries()?;
+        self.reindex();
         Ok(to)
     }
 

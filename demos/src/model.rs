@@ -159,15 +159,16 @@ pub struct ArmTrajectory {
     pub samples: Vec<ArmSample>,
 }
 
-/// A stretch of the demonstration between gripper events (open or close of any arm).
+/// A stretch of the demonstration between gripper events (open or close of any arm) and
+/// marks.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Segment {
     /// Start, nanoseconds since the demonstration started.
     pub start_ns: u64,
     /// End (the next event, or the last sample).
     pub end_ns: u64,
-    /// What happened at the start: `start`, or `<arm> open` / `<arm> close` (several,
-    /// comma-separated, when arms changed at the same instant).
+    /// What happened at the start: `start`, `<arm> open` / `<arm> close`, or `mark` /
+    /// `mark <label>` (several, comma-separated, when they came at the same instant).
     pub starts_with: String,
 }
 
@@ -410,7 +411,7 @@ pub fn segments(arms: &[ArmTrajectory], marks: &[Mark]) -> Vec<Segment> {
         if t > from.0 {
             out.push(Segment { start_ns: from.0, end_ns: t, starts_with: std::mem::take(&mut from.1) });
             from = (t, what);
-        } else if from.1 == "start" || from.1.is_empty() {
+        } else if from.1 == "start" {
             from.1 = what;
         } else {
             // Events of both arms at one instant start one segment.

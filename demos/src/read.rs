@@ -356,11 +356,10 @@ pub fn recover(partial: &Path) -> Result<Recovered, DemoError> {
         .write(true)
         .open(partial)
         .map_err(DemoError::io(partial, "opening the recording"))?;
-    file.try_lock().map_err(|_| DemoError::Busy { path: partial.to_path_buf() })?;
+    crate::write::lock_recording(&file, partial)?;
     // A writer that stopped between linking the finished demo and removing the partial
     // name left two names for one file: the demo is whole, only the name goes.
-    let name = partial.to_string_lossy();
-    let finished = PathBuf::from(name.strip_suffix(crate::write::PARTIAL_SUFFIX).unwrap_or(&name));
+    let finished = finished_path(partial);
     if same_file(partial, &finished) {
         let demo = read_demo(&finished)?;
         drop(file);
@@ -382,7 +381,9 @@ pub fn recover(partial: &Path) -> Result<Recovered, DemoError> {
         demo.arms.iter().map(|a| ArmSpec { arm: a.arm.clone(), joint_names: a.joint_names.clone() }).collect();
     // The rewrite goes through the ordinary writer, recording to a scratch name that
     // `recover` never picks up; a stale one from an interrupted recovery is replaced.
-    let scratch = PathBuf::from(format!("{}.recovering", path.display()));
+    let mut scratch = path.clone().into_os_string();
+    scratch.push(".recovering");
+    let scratch = PathBuf::from(scratch);
     let _ = std::fs::remove_file(&scratch);
     let mut writer = DemoWriter::create_with(&path, scratch, info, demo.scene.clone(), &specs)?;
     for arm in &demo.arms {
@@ -390,11 +391,23 @@ pub fn recover(partial: &Path) -> Result<Recovered, DemoError> {
             writer.push(&arm.arm, s.clone())?;
         }
     }
+    for m in &demo.marks {
+        writer.mark(m.time_ns, &m.label)?;
+    }
     let rewritten = writer.finish()?;
     drop(file);
     std::fs::remove_file(partial).map_err(DemoError::io(partial, "removing the recovered recording"))?;
     crate::write::sync_dir(&path)?;
     Ok(Recovered { path: rewritten, samples })
+}
+
+/// The finished demo's path of the recording `partial` (`<id>.mcap.partial` ->
+/// `<id>.mcap`), byte for byte, whatever the encoding of the names.
+fn finished_path(partial: &Path) -> PathBuf {
+    use std::os::unix::ffi::OsStrExt;
+    let bytes = partial.as_os_str().as_bytes();
+    let stem = bytes.strip_suffix(crate::write::PARTIAL_SUFFIX.as_bytes()).unwrap_or(bytes);
+    PathBuf::from(std::ffi::OsStr::from_bytes(stem))
 }
 
 /// Whether two paths name the same file (one inode: a hard link).

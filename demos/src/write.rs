@@ -112,7 +112,12 @@ impl DemoWriter {
                 DemoError::Io { path: partial.clone(), action: "creating the recording", source: e }
             }
         })?;
-        file.try_lock().map_err(|_| DemoError::Busy { path: partial.clone() })?;
+        if let Err(e) = lock_recording(&file, &partial) {
+            // Made just now and never written: it goes, so nothing is left to recover.
+            drop(file);
+            let _ = std::fs::remove_file(&partial);
+            return Err(e);
+        }
         let (sender, receiver) = mpsc::channel();
         let specs = arms.to_vec();
         let worker_path = partial.clone();
@@ -147,7 +152,27 @@ impl DemoWriter {
 
     /// Says anew what the demo is, to be finished as `path`: a second metadata record
     /// supersedes the first (readers take the last), so nothing recorded is rewritten.
+    /// The recording moves beside `path` (its lock goes with it), so that a crash leaves
+    /// it where `recover` puts the demo its metadata names.
+    ///
+    /// # Errors
+    /// [`DemoError::Exists`] when a recording of that name is there already;
+    /// [`DemoError::Io`].
     pub(crate) fn amend(&mut self, info: DemoInfo, path: PathBuf) -> Result<(), DemoError> {
+        let partial = partial_path(&path);
+        if partial != self.partial {
+            std::fs::hard_link(&self.partial, &partial).map_err(|e| {
+                if e.kind() == std::io::ErrorKind::AlreadyExists {
+                    DemoError::Exists { path: partial.clone() }
+                } else {
+                    DemoError::Io { path: partial.clone(), action: "moving the recording", source: e }
+                }
+            })?;
+            sync_dir(&partial)?;
+            std::fs::remove_file(&self.partial).map_err(DemoError::io(&self.partial, "moving the recording"))?;
+            sync_dir(&self.partial)?;
+            self.partial = partial;
+        }
         self.send(Command::Amend(info.clone()))?;
         self.info = info;
         self.path = path;
@@ -266,6 +291,20 @@ impl Drop for DemoWriter {
             let _ = worker.join();
         }
     }
+}
+
+/// Takes the lock that says a recording's writer is alive.
+///
+/// # Errors
+/// [`DemoError::Busy`] when another holds it, [`DemoError::Io`] when the file system
+/// cannot lock.
+pub(crate) fn lock_recording(file: &File, path: &Path) -> Result<(), DemoError> {
+    file.try_lock().map_err(|e| match e {
+        std::fs::TryLockError::WouldBlock => DemoError::Busy { path: path.to_path_buf() },
+        std::fs::TryLockError::Error(source) => {
+            DemoError::Io { path: path.to_path_buf(), action: "locking the recording", source }
+        }
+    })
 }
 
 /// `<id>.mcap.partial` beside `<id>.mcap`.

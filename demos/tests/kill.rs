@@ -90,7 +90,7 @@ fn killed_recorders_lose_nothing_that_was_finished() {
             }
         }
         // Every demo file reads, and the index lists exactly the demo files.
-        let (entries, unreadable) = library.entries().unwrap();
+        let (entries, unreadable) = library.entries();
         assert!(unreadable.is_empty(), "{:?}", unreadable.iter().map(|u| u.error.to_string()).collect::<Vec<_>>());
         for e in &entries {
             read_demo(&library.absolute(e)).unwrap();

@@ -180,6 +180,9 @@ fn an_abandoned_recording_recovers_to_the_samples_it_flushed() {
     for s in &demo.arms[0].samples[..40] {
         w.push("left", s.clone()).unwrap();
     }
+    let marked = [demo.arms[0].samples[10].time_ns, demo.arms[0].samples[30].time_ns];
+    w.mark(marked[0], "reach").unwrap();
+    w.mark(marked[1], "").unwrap();
     w.flush().unwrap();
     // While the writer lives, its recording is not recovered from under it.
     assert!(matches!(recover(w.partial_path()), Err(DemoError::Busy { .. })));
@@ -192,6 +195,9 @@ fn an_abandoned_recording_recovers_to_the_samples_it_flushed() {
     let read = read_demo(&recovered.path).unwrap();
     assert_eq!(read.arms[0].samples, demo.arms[0].samples[..40]);
     assert!(read.arms[1].samples.is_empty());
+    // The segment marks survive with the samples.
+    let marks: Vec<(u64, &str)> = read.marks.iter().map(|m| (m.time_ns, m.label.as_str())).collect();
+    assert_eq!(marks, [(marked[0], "reach"), (marked[1], "")]);
     assert!(read.info.notes.contains("recovered"));
     assert!(!dir.path().join("d.mcap.partial").exists());
     // A partial file that lost even its scene is reported, not turned into a demo.
@@ -215,7 +221,7 @@ fn the_library_lists_removes_to_trash_and_rebuilds_a_stale_index() {
         w.finish().unwrap();
     }
     assert!(dir.path().join("rope-overhand/2/demo-1.mcap").is_file());
-    let (entries, unreadable) = library.entries().unwrap();
+    let (entries, unreadable) = library.entries();
     assert_eq!(entries.len(), 5);
     assert!(unreadable.is_empty());
     assert!(dir.path().join("index.json").is_file());
@@ -230,12 +236,12 @@ fn the_library_lists_removes_to_trash_and_rebuilds_a_stale_index() {
     let trashed = library.remove("demo-0").unwrap();
     assert!(trashed.starts_with(dir.path().join(".trash")) && trashed.is_file());
     std::fs::write(dir.path().join("index.json"), "{ not json").unwrap();
-    let (entries, _) = library.entries().unwrap();
+    let (entries, _) = library.entries();
     assert_eq!(entries.len(), 4);
     assert!(matches!(library.find("demo-0"), Err(DemoError::NotFound { .. })));
     // A file that is not a demo is reported, not listed.
     std::fs::write(dir.path().join("rope-overhand/1/junk.mcap"), b"junk").unwrap();
-    let (entries, unreadable) = library.entries().unwrap();
+    let (entries, unreadable) = library.entries();
     assert_eq!((entries.len(), unreadable.len()), (4, 1));
     assert!(unreadable[0].error.to_string().contains("junk.mcap"));
 }
@@ -258,7 +264,7 @@ fn two_writers_on_one_library_keep_the_index_whole() {
                     }
                     writer.finish().unwrap();
                     // Each writer also lists, which rewrites the index, while the other writes.
-                    let (entries, unreadable) = library.entries().unwrap();
+                    let (entries, unreadable) = library.entries();
                     assert!(unreadable.is_empty());
                     assert!(entries.len() > k as usize);
                 }
@@ -270,7 +276,7 @@ fn two_writers_on_one_library_keep_the_index_whole() {
     }
     let index: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("index.json")).unwrap()).unwrap();
-    let (entries, _) = Library::new(dir.path()).entries().unwrap();
+    let (entries, _) = Library::new(dir.path()).entries();
     assert_eq!(entries.len(), 16);
     assert_eq!(index["entries"].as_array().unwrap().len(), 16);
     assert!(
@@ -365,6 +371,9 @@ fn a_recording_amended_before_it_is_finished_reads_back_as_amended() {
     let err = library.amend(&mut w, "rope/overhand", "2", "").unwrap_err();
     assert!(err.to_string().contains("task"), "{err}");
     library.amend(&mut w, "rope-figure8", "3", "tucked under twice").unwrap();
+    // The recording moved where the amended demo goes: cut short now, it recovers there.
+    assert_eq!(w.partial_path(), dir.path().join("rope-figure8/3/demo-7.mcap.partial"));
+    assert_eq!(library.partial_files(), [dir.path().join("rope-figure8/3/demo-7.mcap.partial")]);
     for s in &demo.arms[0].samples[6..] {
         w.push("left", s.clone()).unwrap();
     }
@@ -387,4 +396,34 @@ fn a_recording_amended_before_it_is_finished_reads_back_as_amended() {
     let finished = dir.path().join("rope-figure8/3/demo-8.mcap");
     std::fs::write(&finished, b"taken").unwrap();
     assert!(matches!(library.amend(again, "rope-figure8", "3", ""), Err(DemoError::Exists { .. })));
+}
+
+#[test]
+fn an_unfinished_scripted_recording_is_discarded_to_be_performed_again_and_no_other() {
+    let dir = tempfile::tempdir().unwrap();
+    let library = Library::new(dir.path());
+    let scripted = common::demo(11, 8, 6, 10, 0, 5);
+    let teleop = lfd_demos::Demo {
+        info: lfd_demos::DemoInfo { id: "demo-12".into(), source: lfd_demos::Source::Teleop, ..scripted.info.clone() },
+        ..scripted.clone()
+    };
+    let mut live = library.record(scripted.info.clone(), scripted.scene.clone(), &common::specs(&scripted)).unwrap();
+    live.flush().unwrap();
+    // Not from under a live writer.
+    assert!(matches!(library.discard_unfinished_scripted(&scripted.info), Err(DemoError::Busy { .. })));
+    drop(live);
+    let partial = library.partial_files();
+    assert_eq!(partial.len(), 1);
+    assert!(library.discard_unfinished_scripted(&scripted.info).unwrap());
+    assert!(library.partial_files().is_empty());
+    assert!(!library.discard_unfinished_scripted(&scripted.info).unwrap(), "nothing left to discard");
+    // It records anew at once.
+    let again = library.record(scripted.info.clone(), scripted.scene.clone(), &common::specs(&scripted)).unwrap();
+    assert_eq!(library.finished("demo-11"), None);
+    let path = again.finish().unwrap();
+    assert_eq!(library.finished("demo-11"), Some(path));
+    // A teleoperated recording cut short is kept for `recover`.
+    drop(library.record(teleop.info.clone(), teleop.scene.clone(), &common::specs(&teleop)).unwrap());
+    assert!(!library.discard_unfinished_scripted(&teleop.info).unwrap());
+    assert_eq!(library.partial_files().len(), 1);
 }

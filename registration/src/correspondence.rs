@@ -1,5 +1,7 @@
 //! Soft correspondences of TPS-RPM (paper eq. 4-5): the affinity matrix and its
-//! Sinkhorn normalisation with an outlier row and column. Generic over the float type:
+//! Sinkhorn normalisation with an outlier row and column. The affinity is rapprentice's
+//! `exp(-|f(x_i) - y_j| / r)`, of the distance over a radius `r`, in place of eq. 5's
+//! `exp(-|f(x_i) - y_j|^2 / T)` of the squared distance over a temperature. Generic over the float type:
 //! `f64` in the exact registration, `f32` in the screening pass of ranking.
 
 use crate::kernel::{Columns, Point};
@@ -43,7 +45,11 @@ impl<T: Real> Sinkhorn<T> {
     ///
     /// With `warm_start` the row scaling of the previous call (on a matrix of the same
     /// shape) is the starting point, which converges in fewer iterations when the
-    /// affinities change little between calls, as between annealing steps.
+    /// affinities change little between calls, as between annealing steps. An empty
+    /// matrix (N or M zero) is left as it is.
+    ///
+    /// # Panics
+    /// When `prob` does not hold N×M entries.
     pub fn normalize(
         &mut self,
         prob: &mut [T],
@@ -53,7 +59,10 @@ impl<T: Real> Sinkhorn<T> {
         iterations: usize,
         warm_start: bool,
     ) {
-        debug_assert_eq!(prob.len(), n * m);
+        assert_eq!(prob.len(), n * m, "an N×M affinity matrix expected");
+        if n == 0 || m == 0 {
+            return;
+        }
         let p = T::from_f64(outlier.prior);
         let corner = T::from_f64(outlier.prior * ((n * m) as f64).sqrt());
         let row_target_out = T::from_f64(m as f64 * outlier.fraction);
@@ -279,5 +288,20 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn an_empty_matrix_normalises_to_itself_and_a_misshapen_one_is_refused() {
+        let mut sinkhorn = Sinkhorn::<f64>::default();
+        for (n, m) in [(0, 5), (5, 0), (0, 0)] {
+            let mut empty: Vec<f64> = Vec::new();
+            sinkhorn.normalize(&mut empty, n, m, &OutlierModel::default(), 10, false);
+            assert!(empty.is_empty());
+        }
+        let misshapen = std::panic::catch_unwind(|| {
+            let mut prob = vec![1.0; 5];
+            Sinkhorn::<f64>::default().normalize(&mut prob, 2, 3, &OutlierModel::default(), 10, false);
+        });
+        assert!(misshapen.is_err());
     }
 }

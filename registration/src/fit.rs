@@ -38,7 +38,8 @@ const SINGULAR_TOL: f64 = 1e-13;
 /// linear part's deviation from the identity (rows of `B`, i.e. input axes x, y, z).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Regularization {
-    /// Bending coefficient `lambda` (paper eq. 1).
+    /// Bending coefficient `lambda` (paper eq. 1), on the bending cost of
+    /// [`crate::Tps::bending_cost`] (eq. 2 over 8π): 8π times the paper's `lambda`.
     pub bend: f64,
     /// Penalty per input axis on `B - I`.
     pub rot: [f64; 3],

@@ -37,7 +37,8 @@ pub struct RpmParams {
     pub bend_init: f64,
     /// ...the bending coefficient at the last iteration (0.001).
     pub bend_final: f64,
-    /// Correspondence radius (temperature) at the first iteration (0.1), log-spaced...
+    /// Correspondence radius `r` of the affinity `exp(-d / r)` at the first iteration
+    /// (0.1; a length, where eq. 5's temperature is a squared one), log-spaced...
     pub radius_init: f64,
     /// ...down to the radius at the last iteration (0.005).
     pub radius_final: f64,
@@ -368,7 +369,8 @@ impl RegistrationCosts {
 }
 
 /// The cheap registration of the ranking pass (see [`crate::screening`]):
-/// `source_levels` and `target_levels` must have been built for `params`' schedule.
+/// `source_levels` and `target_levels` must have been built for `params`' schedule and
+/// for the bases of `source` and `target`.
 ///
 /// # Errors
 /// As [`register`].
@@ -387,6 +389,15 @@ pub fn register_screening(
             value: params.iterations as f64,
             expected: "the schedule (iterations, bend_init, bend_final, rot) the screening factorisations were built for",
         });
+    }
+    for (levels, cloud) in [(source_levels, source), (target_levels, target)] {
+        if !levels.fits(&cloud.basis) {
+            return Err(RegistrationError::InvalidParameter {
+                name: "screening factorisations' points",
+                value: levels.points() as f64,
+                expected: "the factorisations of the cloud registered, of as many points",
+            });
+        }
     }
     let appearance = Appearance::<f32>::of(source, target, params)?;
     best_over_turns(params, |start| {

@@ -44,6 +44,8 @@ pub struct Screening {
     offdiag: Vec<f64>,
     /// The penalty on the linear part the levels were built for.
     rot: [f64; 3],
+    /// Points of the cloud whose basis they factorise.
+    points: usize,
 }
 
 #[derive(Debug, Clone)]
@@ -143,7 +145,20 @@ impl Screening {
             .collect::<Result<Vec<_>, RegistrationError>>()?;
         let pt_q1t = Panels::from_fn(m + r, n, |i, j| if i < m { p[(j, i)] } else { q1[(j, i - m)] } as f32);
         let p_k12q = Panels::from_fn(n + r, m, |i, j| if i < n { p[(i, j)] } else { k12_q[(j, i - n)] } as f32);
-        Ok(Self { levels, pt_q1t, p_k12q, rank: r, diag, offdiag, rot })
+        Ok(Self { levels, pt_q1t, p_k12q, rank: r, diag, offdiag, rot, points: n })
+    }
+
+    /// Whether these factorisations can be those of `basis`: a cloud of as many points,
+    /// of the same affine rank.
+    #[must_use]
+    pub fn fits(&self, basis: &TpsBasis) -> bool {
+        self.points == basis.len() && self.rank == basis.affine_rank()
+    }
+
+    /// Points of the cloud whose basis these factorise.
+    #[must_use]
+    pub fn points(&self) -> usize {
+        self.points
     }
 
     /// Whether these factorisations are those of the schedule `bends` and penalty `rot`.

@@ -68,8 +68,10 @@ impl Tps {
         jac
     }
 
-    /// Bending cost `sum_d a_d^T K a_d` with `K_ij = -|x_i - x_j|` (paper eq. 2 for the
-    /// 3-D kernel); zero exactly for affine maps.
+    /// Bending cost `sum_d a_d^T K a_d` with `K_ij = -|x_i - x_j|`: paper eq. 2's
+    /// integral of the squared second derivatives over 8π for the 3-D kernel (whose
+    /// bilaplacian is `8π δ`), as the reference systems compute it; zero exactly for
+    /// affine maps.
     #[must_use]
     pub fn bending_cost(&self) -> f64 {
         let n = self.control_points.len();

@@ -14,8 +14,9 @@ pub fn nearest_rotation(m: &Matrix3<f64>) -> Rotation3<f64> {
     let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
         return Rotation3::identity();
     };
+    // det(U V^T) is ±1: a reflection is turned into the nearest rotation.
     let sign = (u * v_t).determinant().signum();
-    let fix = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, if sign == 0.0 { 1.0 } else { sign }));
+    let fix = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, sign));
     Rotation3::from_matrix_unchecked(u * fix * v_t)
 }
 

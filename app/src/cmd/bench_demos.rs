@@ -102,10 +102,10 @@ pub fn run(args: &DemosArgs) -> Result<()> {
         w.finish()?;
     }
     let t = Instant::now();
-    library.entries()?;
+    library.reindex();
     let cold_s = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let (entries, _) = library.entries()?;
+    let (entries, _) = library.entries();
     let warm_s = t.elapsed().as_secs_f64();
 
     if args.json {

@@ -146,7 +146,7 @@ pub fn run(args: &RecordArgs) -> Result<()> {
             bytes_per_image: bytes,
         });
     }
-    sim.stop();
+    sim.stop()?;
     let report = Report {
         latency_ms_median: quantile(0.5),
         latency_ms_p95: quantile(0.95),

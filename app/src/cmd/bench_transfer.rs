@@ -16,10 +16,11 @@ use super::demos::library_root;
 use super::synthesize::ROPE_MODEL;
 use crate::pipeline::chain::tie;
 use crate::pipeline::config::TransferConfig;
-use crate::pipeline::transfer::{TestScene, transfer};
+use crate::pipeline::transfer::{TestScene, is_refusal, transfer};
 use crate::pipeline::viz::{Sink, Viz};
 use crate::pool;
-use crate::rates::{mcnemar_exact, percent, wilson_95};
+use crate::rates::{mcnemar_exact, median, percent, wilson_95};
+use crate::seeds::seeds;
 
 /// Arguments of `lfd bench transfer`.
 #[derive(Debug, clap::Args)]
@@ -34,7 +35,7 @@ pub struct TransferArgs {
     #[arg(long, default_value_t = 10)]
     pub scenes: u64,
     /// Only this step (1, 2 or 3); every step when absent.
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=3))]
     pub step: Option<u32>,
     /// Seed of the first test scene (library scenes start at 100000).
     #[arg(long, default_value_t = 1)]
@@ -206,7 +207,7 @@ impl Row {
             success,
             success_interval_95: wilson_95(success, transfers.len() as u64),
             refused: transfers.iter().filter(|t| t.refused.is_some()).count() as u64,
-            selection_median_s: selection.get(selection.len() / 2).copied(),
+            selection_median_s: median(&selection),
             transfers,
         }
     }
@@ -240,8 +241,10 @@ impl Row {
 /// Runs `lfd bench transfer`.
 ///
 /// # Errors
-/// A missing library, model or simulator; a job that failed.
+/// A library with no demos of a step, a missing model or simulator, a transfer that
+/// fails other than by being refused (refusals are counted); a job that failed.
 pub fn run(args: &TransferArgs) -> Result<()> {
+    seeds(args.seed, Some(args.scenes), &format!("{} test scenes per step", args.scenes))?;
     let steps: Vec<u32> = match args.step {
         Some(n) => vec![RopeStep::from_number(n)?.number()],
         None => RopeStep::ALL.iter().map(|s| s.number()).collect(),
@@ -298,7 +301,7 @@ fn here(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
                         selection_s: Some(report.selection_seconds),
                         refused: None,
                     },
-                    Err(e) => {
+                    Err(e) if is_refusal(&e) => {
                         let why = format!("{e:#}");
                         eprintln!("step {n} seed {seed}{}: {why}", if prior { "" } else { " (no prior)" });
                         Scene {
@@ -311,12 +314,16 @@ fn here(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
                             refused: Some(why),
                         }
                     }
+                    Err(e) => {
+                        let side = if prior { "with the prior" } else { "without the prior" };
+                        return Err(e.context(format!("step {n} seed {seed}, {side}")));
+                    }
                 });
             }
             rows.push(Row::of(n, prior, transfers));
         }
     }
-    Ok(Bench::of(library.entries()?.0.len(), rows))
+    Ok(Bench::of(library.entries().0.len(), rows))
 }
 
 /// The transfers in `args.jobs` processes of this program at once, each running
@@ -397,11 +404,12 @@ fn slices(first: u64, scenes: u64, jobs: u64) -> Vec<(u64, u64)> {
 /// Runs `lfd bench knot`.
 ///
 /// # Errors
-/// A missing library, model or simulator.
+/// As [`run`].
 pub fn knot(args: &KnotArgs) -> Result<()> {
+    let ropes = seeds(args.seed, Some(args.trials), &format!("{} ropes", args.trials))?;
     let (library, model, config, viz, mut sim) = setup(args.library.as_deref(), args.config.as_deref())?;
     let mut trials = Vec::new();
-    for seed in args.seed..args.seed + args.trials {
+    for seed in ropes {
         let trial = tie(&mut sim, seed, &library, &model, &config, args.no_prior, &viz)?;
         let steps: Vec<String> = trial
             .steps
@@ -478,7 +486,7 @@ mod tests {
         let row = Row::of(3, true, transfers);
         assert_eq!((row.scenes, row.success, row.refused), (5, 1, 1));
         // The median of the four selections made: 0.1, 0.2, 0.3 and 0.4 s.
-        assert!(row.selection_median_s.is_some_and(|s| (s - 0.3).abs() < 1e-12), "{:?}", row.selection_median_s);
+        assert!(row.selection_median_s.is_some_and(|s| (s - 0.25).abs() < 1e-12), "{:?}", row.selection_median_s);
         assert_eq!(row.failures(), "`OUUO` x2, no crossing x1, 1 refused, 1 with a close on nothing");
         // 1 of 5: p = 0.2, the Wilson interval 0.036-0.624.
         let [lo, hi] = row.success_interval_95.unwrap();

@@ -34,7 +34,7 @@ pub struct Args {
     pub demos: usize,
     /// The step of the test scene (1: make a loop, 2: lay the end over the loop, 3: lay the
     /// last lobe over the end, which ties the knot).
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=3))]
     pub step: u32,
     /// Seed of the test scene (library scenes use seeds from 100000).
     #[arg(long, default_value_t = 3)]
@@ -43,6 +43,10 @@ pub struct Args {
     #[arg(long, default_value = "lfd-demo.rrd")]
     pub save: PathBuf,
 }
+
+/// The file that marks a demo library `lfd demo` is still making (in its root, where the
+/// library's own tree does not look).
+const MAKING: &str = ".lfd-demo-making";
 
 /// lfd's cache: $LFD_CACHE, else ~/.cache/lfd.
 #[must_use]
@@ -75,9 +79,20 @@ pub fn run(args: &Args) -> Result<()> {
     };
     let library = Library::new(&root);
     let step = RopeStep::from_number(args.step)?;
-    let have = library.entries()?.0.iter().filter(|e| e.info.task == ROPE_TASK).count();
-    if have == 0 {
-        println!("making the demo library in {} (once): {} scripted demos per step", root.display(), args.demos);
+    let have = library.entries().0.iter().filter(|e| e.info.task == ROPE_TASK).count();
+    // The mark stays while the library is being made: a run cut short leaves it, and the
+    // next goes on from the demos already kept.
+    let making = root.join(MAKING);
+    let cut_short = making.exists();
+    if have == 0 || cut_short {
+        if cut_short {
+            println!("finishing the demo library in {} (a run before was cut short)", root.display());
+        } else {
+            println!("making the demo library in {} (once): {} scripted demos per step", root.display(), args.demos);
+        }
+        std::fs::create_dir_all(&root).with_context(|| format!("creating the demo library {}", root.display()))?;
+        std::fs::write(&making, "lfd demo is making this library; the next `lfd demo` finishes a run cut short\n")
+            .with_context(|| format!("writing {}", making.display()))?;
         let synth = synthesize::Args {
             task: ROPE_TASK.into(),
             step: None,
@@ -90,15 +105,17 @@ pub fn run(args: &Args) -> Result<()> {
             jobs: std::thread::available_parallelism().map_or(1, |n| n.get().min(RopeStep::ALL.len())) as u64,
         };
         synthesize::run(&library, &synth)?;
+        std::fs::remove_file(&making).with_context(|| format!("removing {}", making.display()))?;
     } else {
         println!("demo library {}: {have} demos", root.display());
     }
     let model = PatchNet::load(std::path::Path::new(ROPE_MODEL))?;
-    let viz = Viz::open(&Sink::Save(args.save.clone()))?;
+    let mut viz = Viz::open(&Sink::Save(args.save.clone()))?;
     let mut sim = PyBullet::new(Pr2::builtin()?, WorldConfig::default()).context("starting the simulator")?;
     println!("test scene: rope step {} from seed {}", step.number(), args.seed);
     let scene = TestScene::Generate { step, seed: args.seed };
     let report = transfer(&mut sim, &scene, &library, &model, &TransferConfig::default(), false, &viz)?;
+    viz.finish()?;
     print_report(&report);
     // The project's environment has the viewer that matches the recording's format.
     let venv_rerun = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.venv/bin/rerun"));

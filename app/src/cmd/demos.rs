@@ -87,7 +87,10 @@ pub fn library_root(flag: Option<&Path>) -> PathBuf {
 pub fn run(args: &Args) -> Result<()> {
     let library = Library::new(library_root(args.library.as_deref()));
     match &args.command {
-        DemosCommand::List { task, json } => list(&library, task.as_deref(), *json),
+        DemosCommand::List { task, json } => {
+            list(&library, task.as_deref(), *json);
+            Ok(())
+        }
         DemosCommand::Show { id, json } => show(&library, id, *json),
         DemosCommand::Check => check(&library),
         DemosCommand::Rm { id } => {
@@ -107,19 +110,19 @@ fn warn_unreadable(unreadable: &[Unreadable]) {
     }
 }
 
-fn list(library: &Library, task: Option<&str>, json: bool) -> Result<()> {
-    let (mut entries, unreadable) = library.entries()?;
+fn list(library: &Library, task: Option<&str>, json: bool) {
+    let (mut entries, unreadable) = library.entries();
     entries.retain(|e| task.is_none_or(|t| e.info.task == t));
     entries.sort_by(Entry::listing_order);
     warn_unreadable(&unreadable);
     if json {
         let demos: Vec<_> = entries.iter().map(entry_json).collect();
         println!("{}", json!({ "library": library.root(), "demos": demos, "unreadable": unreadable.len() }));
-        return Ok(());
+        return;
     }
     if entries.is_empty() {
         println!("no demos in {}", library.root().display());
-        return Ok(());
+        return;
     }
     println!("{:<32} {:<16} {:<6} {:<20} {:>9} {:<9}", "id", "task", "step", "created (UTC)", "duration", "source");
     for e in &entries {
@@ -133,7 +136,6 @@ fn list(library: &Library, task: Option<&str>, json: bool) -> Result<()> {
             e.info.source.name()
         );
     }
-    Ok(())
 }
 
 fn entry_json(e: &Entry) -> serde_json::Value {
@@ -202,7 +204,7 @@ fn show(library: &Library, id: &str, json: bool) -> Result<()> {
 }
 
 fn check(library: &Library) -> Result<()> {
-    let (entries, unreadable) = library.entries()?;
+    let (entries, unreadable) = library.entries();
     let mut bad = unreadable.len();
     for u in &unreadable {
         println!("BAD  {}", u.error);
@@ -286,7 +288,7 @@ fn recover(library: &Library) -> Result<()> {
             }
         }
     }
-    library.entries()?;
+    library.reindex();
     if failed > 0 {
         bail!("{failed} of {} recordings could not be recovered (left as they were)", results.len());
     }

@@ -8,7 +8,7 @@ use lfd_robot::pr2::Pr2;
 use lfd_robot::scene::knot::{crossing_configuration, knot_determinant, knot_name};
 use lfd_robot::scene::{Scene, Task, Truth, generate};
 use lfd_robot::sim::pybullet::PyBullet;
-use lfd_robot::sim::{Simulator, WorldConfig};
+use lfd_robot::sim::{RopeSpec, Simulator, WorldConfig};
 use nalgebra::Point3;
 use serde_json::{Value, json};
 
@@ -213,12 +213,22 @@ fn depth_png(frame: &CameraFrame) -> Result<Vec<u8>> {
     png(frame.intrinsics.width, frame.intrinsics.height, png::ColorType::Grayscale, png::BitDepth::Sixteen, &bytes)
 }
 
-/// The step and rope centre line of the rope scene in `dir` (its `scene.json`).
+/// A rope scene as its `scene.json` gives it.
+pub struct RopeSceneFile {
+    /// The step it starts.
+    pub step: u32,
+    /// The rope's centre line, one point per joint of the simulated rope.
+    pub centre_line: Vec<Point3<f64>>,
+    /// The crossing pattern its ground truth says the centre line has.
+    pub pattern: String,
+}
+
+/// The rope scene in `dir` (its `scene.json`).
 ///
 /// # Errors
-/// A missing or malformed `scene.json`, or a scene of another task, naming the file and
-/// the field.
-pub fn read_rope_scene(dir: &Path) -> Result<(u32, Vec<Point3<f64>>)> {
+/// A missing or malformed `scene.json`, a scene of another task, or a centre line the
+/// simulated rope cannot be laid along, naming the file and the field.
+pub fn read_rope_scene(dir: &Path) -> Result<RopeSceneFile> {
     let path = dir.join("scene.json");
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
     let scene: Value = serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
@@ -247,19 +257,31 @@ pub fn read_rope_scene(dir: &Path) -> Result<(u32, Vec<Point3<f64>>)> {
             }
         })
         .collect::<Result<Vec<_>>>()?;
-    Ok((step as u32, line))
+    let links = RopeSpec::default().links;
+    if line.len() != links + 1 {
+        bail!(
+            "{}: field `truth.centre_line`: {} points expected (a rope of {links} links), found {}",
+            path.display(),
+            links + 1,
+            line.len()
+        );
+    }
+    let pattern = field("truth")?
+        .get("pattern")
+        .and_then(Value::as_str)
+        .with_context(|| {
+            format!("{}: field `truth.pattern`: a crossing pattern such as \"OU\" expected", path.display())
+        })?
+        .to_owned();
+    Ok(RopeSceneFile { step: step as u32, centre_line: line, pattern })
 }
 
 fn run_check(args: &CheckArgs) -> Result<()> {
     let path = args.dir.join("scene.json");
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let scene: Value = serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
-    let field = |name: &str| scene.get(name).with_context(|| format!("{}: no field `{name}`", path.display()));
-    let (_, line) = read_rope_scene(&args.dir)?;
+    let RopeSceneFile { centre_line: line, pattern: stored, .. } = read_rope_scene(&args.dir)?;
     let config = crossing_configuration(&line);
     let determinant = knot_determinant(&line);
     let pattern = config.pattern();
-    let stored = field("truth")?.get("pattern").and_then(Value::as_str).unwrap_or_default().to_owned();
     if args.json {
         println!(
             "{}",

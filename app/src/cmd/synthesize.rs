@@ -6,7 +6,7 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use anyhow::{Context, Result, bail, ensure};
+use anyhow::{Context, Result, ensure};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use lfd_appearance::cnn::PatchNet;
 use lfd_demos::Library;
@@ -15,8 +15,10 @@ use lfd_robot::scene::rope::RopeStep;
 use lfd_robot::sim::WorldConfig;
 use lfd_robot::sim::pybullet::PyBullet;
 
+use crate::cli_error::UsageError;
 use crate::pipeline::synthesize::{Attempt, ROPE_TASK, demonstrate, demonstrate_chain};
 use crate::pool;
+use crate::seeds::seeds;
 
 /// The shipped rope model.
 pub const ROPE_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../appearance/models/rope.safetensors");
@@ -28,7 +30,7 @@ pub struct Args {
     #[arg(long, default_value = ROPE_TASK)]
     pub task: String,
     /// The step to demonstrate (1, 2 or 3); all three when absent.
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=3))]
     pub step: Option<u32>,
     /// Demos to keep per step.
     #[arg(long, default_value_t = 10)]
@@ -61,12 +63,17 @@ pub struct Args {
 /// library errors.
 pub fn run(library: &Library, args: &Args) -> Result<Vec<(RopeStep, usize)>> {
     if args.task != ROPE_TASK {
-        bail!("--task {}: only `{ROPE_TASK}` has a scripted demonstrator", args.task);
+        let why = format!("--task {}: only `{ROPE_TASK}` has a scripted demonstrator", args.task);
+        return Err(UsageError(why).into());
     }
     let steps = match args.step {
         None => RopeStep::ALL.to_vec(),
         Some(n) => vec![RopeStep::from_number(n)?],
     };
+    // Each step (or the chain) has seeds of its own: all of them must be seeds.
+    let runs = if args.chain { 1 } else { steps.len() as u64 };
+    let scenes = (args.count as u64).checked_mul(args.tries as u64).and_then(|n| n.max(1).checked_mul(runs));
+    seeds(args.seed, scenes, &format!("{} × {} scenes per step (--count × --tries)", args.count, args.tries))?;
     let kept = if args.jobs > 1 && steps.len() > 1 && !args.chain {
         in_jobs(library, args, &steps)?
     } else {
@@ -80,7 +87,7 @@ pub fn run(library: &Library, args: &Args) -> Result<Vec<(RopeStep, usize)>> {
         }
     };
     // The index knows every new demo, so later readers change nothing in the library.
-    library.entries()?;
+    library.reindex();
     println!("library: {}", library.root().display());
     Ok(kept)
 }
@@ -107,7 +114,7 @@ fn one_step_at_a_time(
             }
             let attempt = demonstrate(sim, library, model, step, seed, &config.table)?;
             match attempt {
-                Attempt::Kept(..) => {
+                Attempt::Kept(..) | Attempt::Present(_) => {
                     kept += 1;
                     bar.inc(1);
                 }
@@ -244,6 +251,7 @@ fn chains(
 fn describe(attempt: &Attempt) -> String {
     match attempt {
         Attempt::Kept(path, outcome) => format!("{KEPT}{} (`{}`)", path.display(), outcome.pattern),
+        Attempt::Present(path) => format!("{KEPT}{} (by an earlier run)", path.display()),
         Attempt::WrongOutcome(outcome) => {
             format!("discarded, the rope ended `{}` (goal `{}`)", outcome.pattern, outcome.goal)
         }

@@ -21,7 +21,7 @@ use crate::pipeline::viz::{Sink, Viz};
 pub struct Args {
     /// A scene directory written by `lfd scene generate` (the rope is laid along its
     /// centre line).
-    #[arg(long, conflicts_with = "generate")]
+    #[arg(long, conflicts_with = "generate", required_unless_present = "generate")]
     pub scene: Option<PathBuf>,
     /// A scene to generate: rope:STEP:SEED.
     #[arg(long)]
@@ -81,9 +81,10 @@ pub fn run(args: &Args) -> Result<()> {
     let config = TransferConfig::load(args.config.as_deref())?;
     let library = Library::new(library_root(args.library.as_deref()));
     let model = PatchNet::load(&args.model)?;
-    let viz = Viz::open(&args.viewer.sink())?;
+    let mut viz = Viz::open(&args.viewer.sink())?;
     let mut sim = PyBullet::new(Pr2::builtin()?, WorldConfig::default()).context("starting the simulator")?;
     let report = transfer(&mut sim, &scene, &library, &model, &config, args.no_prior, &viz)?;
+    viz.finish()?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

@@ -11,7 +11,7 @@ use lfd_robot::sim::Simulator;
 use serde::Serialize;
 
 use super::config::TransferConfig;
-use super::transfer::{Report, TestScene, lay_out, see, transfer_seen};
+use super::transfer::{Report, TestScene, is_refusal, lay_out, see, transfer_seen};
 use super::viz::Viz;
 
 /// One attempt at the knot.
@@ -30,8 +30,8 @@ pub struct Trial {
 /// Lays out the straight rope of `seed` and transfers steps 1, 2 and 3 in turn.
 ///
 /// # Errors
-/// Simulator and model errors. A refused transfer is not an error but ends the trial
-/// ([`Trial::refused`]).
+/// Library, simulator, model and registration errors. A refused transfer is not an
+/// error but ends the trial ([`Trial::refused`]).
 pub fn tie(
     sim: &mut impl Simulator,
     seed: u64,
@@ -53,10 +53,11 @@ pub fn tie(
                     return Ok(trial);
                 }
             }
-            Err(e) => {
+            Err(e) if is_refusal(&e) => {
                 trial.refused = Some(format!("step {}: {e:#}", step.number()));
                 return Ok(trial);
             }
+            Err(e) => return Err(e.context(format!("rope {seed}, step {}", step.number()))),
         }
     }
     trial.knotted = true;

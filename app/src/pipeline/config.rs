@@ -163,26 +163,29 @@ impl TransferConfig {
         let s = &self.selection;
         let e = &self.execution;
         let w = &self.warp;
-        let worst_beta = s.beta.into_iter().find(|b| !(b.is_finite() && *b >= 0.0)).unwrap_or(s.beta[0]);
-        for (field, value, ok) in [
-            ("warp.bend_init", w.bend_init, w.bend_init > 0.0),
-            ("warp.bend_final", w.bend_final, w.bend_final > 0.0),
-            ("selection.bending_weight", s.bending_weight, s.bending_weight > 0.0),
-            ("selection.appearance_weight", s.appearance_weight, s.appearance_weight >= 0.0),
-            ("selection.beta", worst_beta, worst_beta >= 0.0),
+        if let Some((k, b)) = s.beta.into_iter().enumerate().find(|(_, b)| !(b.is_finite() && *b >= 0.0)) {
+            bail!("field `selection.beta`: entry {} (step {}) is {b}: a number ≥ 0 expected", k + 1, k + 1);
+        }
+        let (positive, non_negative, fraction) = ("> 0", "≥ 0", "in (0, 1]");
+        for (field, value, ok, expected) in [
+            ("warp.bend_init", w.bend_init, w.bend_init > 0.0, positive),
+            ("warp.bend_final", w.bend_final, w.bend_final > 0.0, positive),
+            ("selection.bending_weight", s.bending_weight, s.bending_weight > 0.0, positive),
+            ("selection.appearance_weight", s.appearance_weight, s.appearance_weight >= 0.0, non_negative),
             (
                 "execution.max_speed_fraction",
                 e.max_speed_fraction,
                 e.max_speed_fraction > 0.0 && e.max_speed_fraction <= 1.0,
+                fraction,
             ),
-            ("execution.lead_in_secs", e.lead_in_secs, e.lead_in_secs > 0.0),
-            ("execution.settle_secs", e.settle_secs, e.settle_secs >= 0.0),
-            ("execution.manipulation_height_m", e.manipulation_height_m, e.manipulation_height_m > 0.0),
-            ("execution.position_tolerance_m", e.position_tolerance_m, e.position_tolerance_m > 0.0),
-            ("execution.rotation_tolerance_rad", e.rotation_tolerance_rad, e.rotation_tolerance_rad > 0.0),
+            ("execution.lead_in_secs", e.lead_in_secs, e.lead_in_secs > 0.0, positive),
+            ("execution.settle_secs", e.settle_secs, e.settle_secs >= 0.0, non_negative),
+            ("execution.manipulation_height_m", e.manipulation_height_m, e.manipulation_height_m > 0.0, positive),
+            ("execution.position_tolerance_m", e.position_tolerance_m, e.position_tolerance_m > 0.0, positive),
+            ("execution.rotation_tolerance_rad", e.rotation_tolerance_rad, e.rotation_tolerance_rad > 0.0, positive),
         ] {
             if !(value.is_finite() && ok) {
-                bail!("field `{field}`: {value} is out of range");
+                bail!("field `{field}`: {value} is out of range: a number {expected} expected");
             }
         }
         for (field, value) in [
@@ -250,14 +253,17 @@ mod tests {
         for (text, words) in [
             ("[selection]\nbending_wieght = 2.0\n", "bending_wieght"),
             ("[selection]\nprior = \"cosine\"\n", "selection.prior"),
-            ("[execution]\nmax_speed_fraction = 1.5\n", "execution.max_speed_fraction"),
+            (
+                "[execution]\nmax_speed_fraction = 1.5\n",
+                "execution.max_speed_fraction`: 1.5 is out of range: a number in (0, 1]",
+            ),
             ("[selection]\ntop_k = 0\n", "selection.top_k"),
             ("[selection]\nturns = [2, 0, 1]\n", "selection.turns"),
             ("[selection]\nturns = 2\n", "expected an array of length 3"),
-            ("[selection]\nbeta = [10.0, -1.0, 5.0]\n", "selection.beta"),
+            ("[selection]\nbeta = [10.0, -1.0, 5.0]\n", "selection.beta`: entry 2 (step 2) is -1: a number ≥ 0"),
             ("[selection]\nbeta = [10.0, nan, 5.0]\n", "selection.beta"),
             ("[warp]\niterations = 0\n", "warp.iterations"),
-            ("[warp]\nbend_final = -0.1\n", "warp.bend_final"),
+            ("[warp]\nbend_final = -0.1\n", "warp.bend_final`: -0.1 is out of range: a number > 0 expected"),
         ] {
             std::fs::write(&path, text).unwrap();
             let e = format!("{:#}", TransferConfig::load(Some(&path)).unwrap_err());

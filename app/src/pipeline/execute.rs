@@ -148,8 +148,16 @@ pub fn plan(sim: &impl Simulator, demo: &Demo, f: &Tps, table_top_m: f64, config
         solved_arms.push((by, trajectory, samples, start, joints));
         arms.push(WarpedArm { arm: by, demo: demo_poses, warped });
     }
-    if solved_arms.is_empty() {
+    if solved_arms.is_empty() && moving.is_empty() {
         bail!("demo `{}`: no arm moves", demo.info.id);
+    }
+    if solved_arms.is_empty() {
+        bail!(
+            "demo `{}`: no arm comes within {} m of the table (`execution.manipulation_height_m`), so nothing \
+             of it is manipulation",
+            demo.info.id,
+            config.manipulation_height_m
+        );
     }
     // The lead-in gives every arm time to reach its first pose; the demo's clock runs
     // from its end.

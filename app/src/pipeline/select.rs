@@ -93,9 +93,9 @@ pub struct CandidateDemo {
 /// The demos of `task` (and `step`, when given) in `library`.
 ///
 /// # Errors
-/// An unreadable library, a demo file that fails to read (named), or no candidate.
+/// A demo file of the library that fails to read (named), or no candidate.
 pub fn candidates(library: &Library, task: &str, step: Option<&str>) -> Result<Vec<CandidateDemo>> {
-    let (entries, unreadable) = library.entries()?;
+    let (entries, unreadable) = library.entries();
     if let Some(bad) = unreadable.first() {
         bail!("{}: {} (run `lfd demos check`)", bad.path.display(), bad.error);
     }
@@ -126,11 +126,14 @@ pub fn candidates(library: &Library, task: &str, step: Option<&str>) -> Result<V
 pub fn demo_cloud(demo: &Demo, file: &Path) -> Result<Cloud> {
     let cloud = &demo.scene.cloud;
     let points: Vec<[f64; 3]> = cloud.points.iter().map(|p| p.map(f64::from)).collect();
-    let labels = match &cloud.probabilities {
-        Some((k, values)) => Some(ClassProbabilities::new(*k, values.iter().map(|&v| f64::from(v)).collect(), "demo")?),
-        None => None,
-    };
-    Cloud::new(&points, labels, "demo").with_context(|| format!("{}: demo `{}`", file.display(), demo.info.id))
+    let labels = cloud
+        .probabilities
+        .as_ref()
+        .map(|(k, values)| ClassProbabilities::new(*k, values.iter().map(|&v| f64::from(v)).collect(), "demo"))
+        .transpose();
+    labels
+        .and_then(|labels| Cloud::new(&points, labels, "demo"))
+        .with_context(|| format!("{}: demo `{}`", file.display(), demo.info.id))
 }
 
 /// The registration cloud of the labelled test scene.
@@ -152,7 +155,8 @@ pub fn scene_cloud(scene: &Labelled) -> Result<Cloud> {
 /// threads).
 ///
 /// # Errors
-/// A demo whose labels do not fit the scene's classes, or a registration error.
+/// A demo whose labels do not fit the scene's classes, a demo without labels when the
+/// prior is on, or a registration error.
 pub fn select(
     scene: &Labelled,
     step: RopeStep,
@@ -163,16 +167,22 @@ pub fn select(
 ) -> Result<Selection> {
     let params = config.rank_params(step, no_prior)?;
     for c in &demos {
-        if let Some((k, _)) = &c.demo.scene.cloud.probabilities
-            && *k != scene.classes.len()
-        {
-            bail!(
+        match &c.demo.scene.cloud.probabilities {
+            Some((k, _)) if *k != scene.classes.len() => bail!(
                 "{}: demo `{}` is labelled with {k} classes, the scene with {} ({}): they are of different tasks",
                 c.path.display(),
                 c.demo.info.id,
                 scene.classes.len(),
                 scene.classes.join("/")
-            );
+            ),
+            // Scored without an appearance term it would outrank every labelled demo.
+            None if !no_prior => bail!(
+                "{}: demo `{}` has no class probabilities, which the appearance prior needs: \
+                 rank without it (--no-prior), or remove the demo",
+                c.path.display(),
+                c.demo.info.id
+            ),
+            _ => {}
         }
     }
     let clouds = demos.iter().map(|c| demo_cloud(&c.demo, &c.path)).collect::<Result<Vec<_>>>()?;

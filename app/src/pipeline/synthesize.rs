@@ -32,6 +32,8 @@ pub const SETTLE_SECS: f64 = 1.0;
 pub enum Attempt {
     /// Kept: the demo's file.
     Kept(PathBuf, Outcome),
+    /// Kept by an earlier run: the demo's file (nothing was performed).
+    Present(PathBuf),
     /// Performed but the rope did not end as the step should: discarded.
     WrongOutcome(Outcome),
     /// Not performed: why (no scene, no plan, a missed grasp, an unreachable waypoint).
@@ -39,7 +41,9 @@ pub enum Attempt {
 }
 
 /// Generates the scene of `step` from `seed`, performs its scripted carry while
-/// recording, and keeps the demo in `library` when the outcome is right.
+/// recording, and keeps the demo in `library` when the outcome is right. A demo of that
+/// scene kept by an earlier run is [`Attempt::Present`], so that a synthesis cut short
+/// goes on where it stopped.
 ///
 /// # Errors
 /// Simulator, model and library errors. Scenes that cannot be demonstrated are not
@@ -52,13 +56,17 @@ pub fn demonstrate(
     seed: u64,
     table: &Table,
 ) -> Result<Attempt> {
+    let id = format!("rope-step{}-seed{seed}", step.number());
+    if let Some(path) = library.finished(&id) {
+        return Ok(Attempt::Present(path));
+    }
     sim.reset()?;
     let scene = match generate(sim, Task::Rope, &step.number().to_string(), seed, table) {
         Ok(scene) => scene,
         Err(lfd_robot::RobotError::Scene(why)) => return Ok(Attempt::Skipped(why)),
         Err(e) => return Err(e.into()),
     };
-    let origin = SceneOrigin::generated(format!("rope-step{}-seed{seed}", step.number()), step, seed);
+    let origin = SceneOrigin::generated(id, step, seed);
     demonstrate_here(sim, library, model, step, &scene.frame, table, &origin)
 }
 
@@ -156,6 +164,8 @@ fn demonstrate_here(
         notes: format!("scripted carry with the {} arm on {}", carry.arm.name(), origin.about),
         origin: origin.origin.clone(),
     };
+    // What a run cut short left of this very recording is performed again.
+    library.discard_unfinished_scripted(&info)?;
     let writer = library.record(info, demo_scene(frame, &labelled), &arm_specs(sim.pr2()))?;
     let mut recorded = Observed::new(sim, SAMPLE_HZ, Recorder::new(writer));
     let performed = perform(&mut recorded, &carry, table, &heights, &line_params)
@@ -168,7 +178,15 @@ fn demonstrate_here(
             other => Ok(Attempt::Skipped(other.to_string())),
         };
     }
-    let outcome = step.outcome(&sim.rope_centre_line()?.context("the rope vanished")?);
+    // An unjudged recording is never left for `lfd demos recover` to keep.
+    let line = match sim.rope_centre_line().map_err(anyhow::Error::from).and_then(|l| l.context("the rope vanished")) {
+        Ok(line) => line,
+        Err(e) => {
+            writer.discard()?;
+            return Err(e);
+        }
+    };
+    let outcome = step.outcome(&line);
     if outcome.success {
         Ok(Attempt::Kept(writer.finish()?, outcome))
     } else {

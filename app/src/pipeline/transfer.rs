@@ -24,6 +24,7 @@ use super::perceive::{Labelled, label_frame};
 use super::select::{Progress, Ranked, Selection, candidates, select};
 use super::synthesize::{ROPE_TASK, SETTLE_SECS};
 use super::viz::{Viz, WORLD_HZ};
+use crate::cli_error::UsageError;
 
 /// The test scene of a transfer.
 #[derive(Debug, Clone, PartialEq)]
@@ -194,13 +195,34 @@ pub fn see(sim: &mut impl Simulator, step: RopeStep, model: &PatchNet) -> Result
     Ok(Seen { step, labelled })
 }
 
+/// A transfer refused before anything was executed: none of the best-ranked demos'
+/// warped trajectories could be followed (a pose out of reach, a joint that would jump).
+/// The reasons, one per demo tried, best-ranked first.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Refused(pub Vec<String>);
+
+impl std::fmt::Display for Refused {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0.join("\n"))
+    }
+}
+
+impl std::error::Error for Refused {}
+
+/// Whether `error` is a [`Refused`] transfer, as opposed to a failure of the library,
+/// model, registration or simulator.
+#[must_use]
+pub fn is_refusal(error: &anyhow::Error) -> bool {
+    error.downcast_ref::<Refused>().is_some()
+}
+
 /// Reads the step's demos from `library`, ranks them for the scene and plans the
 /// best-ranked one the robot can follow (trying up to `execution.candidates`).
 /// `progress` hears of each stage and of each demo's fit as it ends.
 ///
 /// # Errors
-/// No candidate demos, demos of another task, no candidate the robot can follow, and
-/// registration errors.
+/// [`Refused`] when no candidate tried can be followed; no candidate demos, demos of
+/// another task, and registration errors.
 pub fn choose(
     sim: &impl Simulator,
     seen: &Seen,
@@ -226,14 +248,14 @@ pub fn choose(
             Err(e) => refused.push(format!("transferring demo `{}`: nothing was executed: {e:#}", demo.info.id)),
         }
     }
-    bail!("{}", refused.join("\n"))
+    Err(Refused(refused).into())
 }
 
 /// Performs one transfer in `sim` with the demos of `library`.
 ///
 /// # Errors
-/// No candidate demos, demos of another task, a warped pose the robot cannot reach
-/// (nothing is executed then), and simulator, model or registration errors.
+/// [`Refused`] for warped poses the robot cannot reach (nothing is executed then); no
+/// candidate demos, demos of another task, and simulator, model or registration errors.
 pub fn transfer(
     sim: &mut impl Simulator,
     scene: &TestScene,
@@ -322,14 +344,17 @@ pub fn judge(sim: &impl Simulator, step: RopeStep, viz: &Viz) -> Result<Outcome>
 /// The test scene named on the command line: `--scene DIR` or `--generate rope:STEP:SEED`.
 ///
 /// # Errors
-/// A malformed `--generate`, or a scene directory that is not a rope scene.
+/// A [`UsageError`] for a malformed `--generate` or neither flag, and a scene directory
+/// that is not a rope scene.
 pub fn test_scene(dir: Option<&Path>, generate: Option<&str>) -> Result<TestScene> {
     match (dir, generate) {
         (Some(dir), None) => {
-            let (step, centre_line) = crate::cmd::scene::read_rope_scene(dir)?;
-            Ok(TestScene::Laid { step: RopeStep::from_number(step)?, centre_line })
+            let scene = crate::cmd::scene::read_rope_scene(dir)?;
+            Ok(TestScene::Laid { step: RopeStep::from_number(scene.step)?, centre_line: scene.centre_line })
         }
-        (None, Some(spec)) => TestScene::generated(spec).with_context(|| format!("--generate {spec}")),
-        _ => bail!("give the test scene with --scene DIR or --generate rope:STEP:SEED"),
+        (None, Some(spec)) => {
+            TestScene::generated(spec).map_err(|e| UsageError(format!("--generate {spec}: {e:#}")).into())
+        }
+        _ => Err(UsageError("give the test scene with --scene DIR or --generate rope:STEP:SEED".into()).into()),
     }
 }

@@ -42,16 +42,21 @@ pub const WORLD_HZ: f64 = 15.0;
 /// A Rerun stream (or none).
 pub struct Viz {
     rec: Option<RecordingStream>,
+    /// An `.rrd` being written: where it is written, and the name [`Viz::finish`] gives it.
+    saving: Option<(PathBuf, PathBuf)>,
 }
 
 impl Viz {
-    /// Opens the stream.
+    /// Opens the stream. An `.rrd` is written beside its path under a name of its own
+    /// and takes the path only at [`Viz::finish`]: a run that fails leaves an earlier
+    /// recording of that name as it was.
     ///
     /// # Errors
     /// No viewer listening at the `--connect` address, a viewer that cannot be started,
     /// or an `.rrd` file that cannot be created.
     pub fn open(sink: &Sink) -> Result<Self> {
         let builder = RecordingStreamBuilder::new("lfd");
+        let mut saving = None;
         let rec = match sink {
             Sink::Off => None,
             Sink::Spawn => Some(builder.spawn().context("starting the Rerun viewer (is `rerun` on PATH?)")?),
@@ -68,10 +73,32 @@ impl Viz {
                 Some(builder.connect_grpc_opts(url).with_context(|| format!("connecting to the viewer at {addr}"))?)
             }
             Sink::Save(path) => {
-                Some(builder.save(path).with_context(|| format!("creating the recording {}", path.display()))?)
+                let mut name = std::ffi::OsString::from(".");
+                name.push(path.file_name().unwrap_or_default());
+                name.push(".partial");
+                let partial = path.with_file_name(name);
+                let rec =
+                    builder.save(&partial).with_context(|| format!("creating the recording {}", path.display()))?;
+                saving = Some((partial, path.clone()));
+                Some(rec)
             }
         };
-        Ok(Self { rec })
+        Ok(Self { rec, saving })
+    }
+
+    /// Ends the stream: what is buffered reaches the sink, and a saved recording takes
+    /// its name.
+    ///
+    /// # Errors
+    /// A recording that cannot be renamed into place.
+    pub fn finish(&mut self) -> Result<()> {
+        if let Some(rec) = self.rec.take() {
+            let _ = rec.flush_blocking();
+        }
+        if let Some((partial, path)) = self.saving.take() {
+            std::fs::rename(&partial, &path).with_context(|| format!("saving the recording {}", path.display()))?;
+        }
+        Ok(())
     }
 
     fn log(&self, path: &str, what: &impl rerun::AsComponents) {
@@ -171,6 +198,16 @@ impl Viz {
     #[must_use]
     pub fn world(&self) -> WorldLog {
         WorldLog { rec: self.rec.clone() }
+    }
+}
+
+impl Drop for Viz {
+    /// A stream dropped unfinished (the run failed) leaves no recording behind.
+    fn drop(&mut self) {
+        if let Some((partial, _)) = self.saving.take() {
+            drop(self.rec.take());
+            let _ = std::fs::remove_file(partial);
+        }
     }
 }
 

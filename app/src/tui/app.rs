@@ -290,14 +290,10 @@ impl App {
 
     /// Reads the library's index again (after a save, delete or recovery).
     pub fn refresh_library(&mut self) {
-        match self.library.entries() {
-            Ok((mut entries, unreadable)) => {
-                entries.sort_by(Entry::listing_order);
-                self.entries = entries;
-                self.unreadable = unreadable.len();
-            }
-            Err(e) => self.say(Level::Error, format!("reading the library: {e}")),
-        }
+        let (mut entries, unreadable) = self.library.entries();
+        entries.sort_by(Entry::listing_order);
+        self.entries = entries;
+        self.unreadable = unreadable.len();
         self.partials = self.library.partial_files().len();
         self.selected = self.selected.min(self.entries.len().saturating_sub(1));
     }

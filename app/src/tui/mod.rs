@@ -60,7 +60,7 @@ pub struct SimThread {
     pub requests: Sender<Request>,
     /// Its updates.
     pub updates: Receiver<Update>,
-    thread: JoinHandle<()>,
+    thread: JoinHandle<Result<()>>,
 }
 
 impl SimThread {
@@ -90,10 +90,11 @@ impl SimThread {
                 match built {
                     Ok(worker) => {
                         let _ = ready.send(Ok(()));
-                        worker.run(&inbox);
+                        worker.run(&inbox)
                     }
                     Err(e) => {
                         let _ = ready.send(Err(format!("{e:#}")));
+                        Ok(())
                     }
                 }
             })
@@ -106,9 +107,12 @@ impl SimThread {
     }
 
     /// Asks the thread to stop and waits for it.
-    pub fn stop(self) {
+    ///
+    /// # Errors
+    /// A recording the thread could not save, or a thread that panicked.
+    pub fn stop(self) -> Result<()> {
         let _ = self.requests.send(Request::Quit);
-        let _ = self.thread.join();
+        self.thread.join().unwrap_or_else(|_| bail!("the simulator thread panicked"))
     }
 }
 
@@ -153,8 +157,7 @@ pub fn run(mut app: App, log: &Path, start: Start) -> Result<()> {
             |sim| {
                 app.say(Level::Info, format!("the simulator's own output goes to {}", log.display()));
                 let result = event_loop(&mut screen, &mut app, &pr2, &sim, &ended);
-                sim.stop();
-                result
+                result.and(sim.stop())
             },
         );
     terminal::leave();

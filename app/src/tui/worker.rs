@@ -136,8 +136,11 @@ impl<S: Simulator> Worker<S> {
     }
 
     /// Builds the first scene, then serves requests and ticks the world until
-    /// [`Request::Quit`] or until the screen hangs up.
-    pub fn run(mut self, requests: &Receiver<Request>) {
+    /// [`Request::Quit`] or until the screen hangs up; then saves the Rerun recording.
+    ///
+    /// # Errors
+    /// A Rerun recording that cannot be saved.
+    pub fn run(mut self, requests: &Receiver<Request>) -> Result<()> {
         let built = self.show(&self.scene.clone());
         self.report(built);
         let tick = Duration::from_secs_f64(1.0 / TICK_HZ);
@@ -160,7 +163,8 @@ impl<S: Simulator> Worker<S> {
             next_tick = (next_tick + tick).max(now);
         }
         // A recording in progress is dropped unfinished: its partial file stays for
-        // `lfd demos recover`, as after a crash.
+        // `lfd demos recover`, as after a crash. The session's Rerun recording is saved.
+        self.setup.viz.finish()
     }
 
     fn send(&self, update: Update) {
