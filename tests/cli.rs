@@ -303,6 +303,11 @@ fn bad_input_gets_clear_errors_and_leaves_no_output() {
     fails(&["register", &xs, &ys, "--prior", "magic"], 2, &["--prior"]);
     fails(&["register", &xs, &ys, "--no-such-flag"], 2, &["--no-such-flag"]);
     fails(&["warp", &sc.s("keep.json"), &xs, &sc.s("o.ply")], 1, &["keep.json"]);
+    // One file named twice among the outputs, or a directory, is refused before anything
+    // is written.
+    let here = format!("{}/./keep.json", sc.dir.path().display());
+    fails(&["register", &xs, &ys, "--out", &sc.s("keep.json"), "--warped", &here], 2, &["named twice"]);
+    fails(&["register", &xs, &ys, "--out", &sc.s("keep.json"), "--warped", &sc.s("")], 2, &["a directory"]);
     // Nothing was written by the failed commands, and the file they were asked to
     // overwrite is as it was.
     assert_eq!(std::fs::read_to_string(sc.path("keep.json")).expect("read"), "precious");

@@ -342,18 +342,12 @@ fn train_eval_and_label_with_the_patch_cnn() {
     assert!(generate("rope", "2", &scene, &["--seed", "3"]).status.success());
     let labelled = dir.path().join("labelled.ply");
     let s = |p: &str| scene.join(p).to_str().unwrap().to_owned();
-    let o = lfd(&[
-        "label",
-        &s("cloud.ply"),
-        "--image",
-        &s("image.png"),
-        "--camera",
-        &s("scene.json"),
-        "--model",
-        model.to_str().unwrap(),
-        "--out",
-        labelled.to_str().unwrap(),
-    ]);
+    let label = |cloud: &str, camera: &str| {
+        let model = model.to_str().unwrap();
+        let out = labelled.to_str().unwrap();
+        lfd(&["label", cloud, "--image", &s("image.png"), "--camera", camera, "--model", model, "--out", out])
+    };
+    let o = label(&s("cloud.ply"), &s("scene.json"));
     assert!(o.status.success(), "{}", text(&o).1);
     let (n, names) = ply_header(&labelled);
     assert!(n > 20 && n < 1000, "{n} points after preprocessing");
@@ -363,20 +357,22 @@ fn train_eval_and_label_with_the_patch_cnn() {
     let header = "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n";
     let colour = "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n0.6 0 0.71 200 180 120\n";
     std::fs::write(&bare, format!("{header}{colour}")).unwrap();
-    let o = lfd(&[
-        "label",
-        bare.to_str().unwrap(),
-        "--image",
-        &s("image.png"),
-        "--camera",
-        &s("scene.json"),
-        "--model",
-        model.to_str().unwrap(),
-        "--out",
-        labelled.to_str().unwrap(),
-    ]);
+    let o = label(bare.to_str().unwrap(), &s("scene.json"));
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o).1.contains("bare.ply") && text(&o).1.contains("`u`"), "{}", text(&o).1);
+    // An image that is not the camera's is refused, naming both files.
+    let mut other: Value = serde_json::from_slice(&std::fs::read(scene.join("scene.json")).unwrap()).unwrap();
+    other["camera"]["width"] = Value::from(640);
+    let other_camera = dir.path().join("other-camera.json");
+    std::fs::write(&other_camera, serde_json::to_vec(&other).unwrap()).unwrap();
+    let o = label(&s("cloud.ply"), other_camera.to_str().unwrap());
+    assert_eq!(o.status.code(), Some(1));
+    let e = text(&o).1;
+    assert!(e.contains("other-camera.json: field `camera.width`/`camera.height`") && e.contains("image.png"), "{e}");
+    // Seeds 70-72 hold no scene set aside for validation: nothing to evaluate on.
+    let o = lfd(&["appearance", "eval", "--model", model.to_str().unwrap(), "--data", data]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("no held-out patches") && text(&o).1.contains("--all"), "{}", text(&o).1);
     let o = lfd(&[
         "appearance",
         "eval",

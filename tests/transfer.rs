@@ -287,6 +287,20 @@ fn steps_synthesised_side_by_side_keep_the_demos_one_process_keeps() {
         let step = id.strip_prefix("rope-step").and_then(|r| r.get(..1)).expect("a step in the id");
         assert!(scenes.iter().any(|l| l.contains(&format!("kept LIB/rope-overhand/{step}/{id}.mcap"))), "{id}");
     }
+    // Run again on the same library, a synthesis keeps what the first kept without
+    // performing it again, and changes nothing.
+    let library = dir.path().join("one");
+    let before = snapshot(&library);
+    let o = lfd(&["demos", "synthesize", "--library", library.to_str().unwrap(), "--count", "1", "--tries", "2"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let again: Vec<String> =
+        String::from_utf8_lossy(&o.stderr).lines().map(|l| l.replace(library.to_str().unwrap(), "LIB")).collect();
+    for id in &ids {
+        let step = id.strip_prefix("rope-step").and_then(|r| r.get(..1)).expect("a step in the id");
+        let kept = format!("kept LIB/rope-overhand/{step}/{id}.mcap (by an earlier run)");
+        assert!(again.iter().any(|l| l.ends_with(&kept)), "{id}: {again:?}");
+    }
+    assert_eq!(snapshot(&library), before, "a synthesis run again changed the library");
     // Jobs share out steps: whole chains are not split.
     let o =
         lfd(&["demos", "synthesize", "--library", dir.path().join("c").to_str().unwrap(), "--chain", "--jobs", "2"]);

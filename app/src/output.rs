@@ -5,6 +5,8 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+
+use crate::cli_error::UsageError;
 use nalgebra::Matrix4;
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same directory, synced,
@@ -15,9 +17,23 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     commit(&tmp, path)
 }
 
-/// Writes several files so that a failure leaves every one of them as it was: all go to
-/// temporary siblings first, and the renames happen only once every file is written.
+/// Writes several files so that a failure leaves every one of them as it was: the paths
+/// are checked first (a directory, or one file named twice, is a usage error), all go
+/// to temporary siblings, and the renames happen only once every file is written. Only a
+/// rename failing after another succeeded (the disk failing between the two) can leave
+/// some new and some as they were; the temporaries go either way.
 pub fn write_all_atomic(files: &[(&Path, Vec<u8>)]) -> Result<()> {
+    let mut seen: Vec<PathBuf> = Vec::with_capacity(files.len());
+    for (path, _) in files {
+        if path.is_dir() {
+            return Err(UsageError(format!("{}: a directory; a file to write expected", path.display())).into());
+        }
+        let key = identity(path);
+        if seen.contains(&key) {
+            return Err(UsageError(format!("{}: named twice among the outputs", path.display())).into());
+        }
+        seen.push(key);
+    }
     let mut written: Vec<PathBuf> = Vec::with_capacity(files.len());
     for (path, bytes) in files {
         match write_temporary(path, bytes) {
@@ -30,10 +46,21 @@ pub fn write_all_atomic(files: &[(&Path, Vec<u8>)]) -> Result<()> {
             }
         }
     }
-    for (tmp, (path, _)) in written.iter().zip(files) {
-        commit(tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    for (k, (tmp, (path, _))) in written.iter().zip(files).enumerate() {
+        if let Err(e) = commit(tmp, path) {
+            for later in &written[k + 1..] {
+                let _ = fs::remove_file(later);
+            }
+            return Err(e).with_context(|| format!("writing {}", path.display()));
+        }
     }
     Ok(())
+}
+
+/// The file `path` names, however it is spelled (`x`, `./x`): its directory resolved.
+fn identity(path: &Path) -> PathBuf {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf()).join(path.file_name().unwrap_or_default())
 }
 
 /// Poses as the JSON list of 4x4 row-major matrices that `lfd warp --poses` reads.

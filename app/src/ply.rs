@@ -393,9 +393,11 @@ pub fn to_bytes(cloud: &PointCloud) -> Vec<u8> {
 /// # Errors
 ///
 /// [`PlyError::ColorLength`], [`PlyError::ProbabilityLength`], [`PlyError::NoClasses`],
-/// [`PlyError::NotFinite`], [`PlyError::NegativeProbability`] or
-/// [`PlyError::ProbabilityOverflow`] when the cloud could not be read back faithfully
-/// (nothing is written then); [`PlyError::Io`] when a file step fails.
+/// [`PlyError::NotFinite`], [`PlyError::NegativeProbability`],
+/// [`PlyError::ProbabilityOverflow`], [`PlyError::ExtraName`] or [`PlyError::ExtraLength`]
+/// when the cloud could not be read back faithfully (nothing is written then; extra
+/// columns are stored as 32-bit floats, as read back); [`PlyError::Io`] when a file step
+/// fails.
 pub fn write(path: &Path, cloud: &PointCloud) -> Result<(), PlyError> {
     crate::output::write_atomic(path, &encode(cloud)?).map_err(io_error("cannot write the output file"))
 }

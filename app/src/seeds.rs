@@ -2,15 +2,19 @@
 
 use crate::cli_error::UsageError;
 
-/// The seeds `first..first + count`, or a usage error when they would pass the largest
-/// seed; `count` is `None` when counting them overflowed already, and `what` says what
-/// they are for (e.g. `10 test scenes per step`).
+/// The seeds `first..first + count`, or a usage error when they would run past the last
+/// seed (`u64::MAX - 1`: the range's end must be a `u64` too); `count` is `None` when
+/// counting them overflowed already, and `what` says what they are for (e.g. `10 test
+/// scenes per step`).
 ///
 /// # Errors
 /// A [`UsageError`] naming `--seed`.
 pub fn seeds(first: u64, count: Option<u64>, what: &str) -> Result<std::ops::Range<u64>, UsageError> {
     count.and_then(|n| first.checked_add(n)).map(|end| first..end).ok_or_else(|| {
-        UsageError(format!("--seed {first}: the seeds of {what} from it would pass the largest seed, {}", u64::MAX))
+        UsageError(format!(
+            "--seed {first}: the seeds of {what} from it would run past {}, the last seed there is",
+            u64::MAX - 1
+        ))
     })
 }
 

@@ -261,7 +261,8 @@ impl PatchNet {
     ///
     /// # Errors
     /// [`AppearanceError::Model`] for a missing, corrupted or mismatched file (another
-    /// architecture, or weights for another class count than the sidecar's).
+    /// architecture, weights for another class count than the sidecar's, or a tensor of
+    /// another type or shape), naming the tensor.
     pub fn load(path: &Path) -> Result<Self, AppearanceError> {
         let model_error = |e: String| AppearanceError::Model { path: path.to_path_buf(), message: e };
         let sidecar = sidecar_path(path);
@@ -278,7 +279,26 @@ impl PatchNet {
         }
         let mut model = Self::new(info.classes.clone(), info.mean, info.std, 0);
         model.info = info;
-        model.vs.load(path).map_err(|e| model_error(format!("weights: {e}")))?;
+        // Read as safetensors whatever the file is called, and each tensor checked
+        // against the network's own before it is copied in: another type or shape would
+        // otherwise be converted or broadcast silently.
+        let stored: std::collections::HashMap<String, Tensor> = Tensor::read_safetensors(path)
+            .map_err(|e| model_error(format!("weights (safetensors expected): {e}")))?
+            .into_iter()
+            .collect();
+        for (name, mut var) in model.vs.variables() {
+            let t = stored.get(&name).ok_or_else(|| model_error(format!("weights: no tensor `{name}`")))?;
+            if t.kind() != var.kind() || t.size() != var.size() {
+                return Err(model_error(format!(
+                    "weights: tensor `{name}` is {:?} {:?}, {:?} {:?} expected",
+                    t.kind(),
+                    t.size(),
+                    var.kind(),
+                    var.size()
+                )));
+            }
+            tch::no_grad(|| var.f_copy_(t)).map_err(|e| model_error(format!("weights: tensor `{name}`: {e}")))?;
+        }
         Ok(model)
     }
 }

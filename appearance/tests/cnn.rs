@@ -64,6 +64,25 @@ fn save_and_load_give_identical_outputs_and_bad_files_are_refused() {
     assert!(PatchNet::load(&path).unwrap_err().to_string().contains("model.safetensors"));
     assert!(PatchNet::load(&dir.path().join("absent.safetensors")).is_err());
     assert!(model.probabilities(&patches[..100], 20).is_err());
+    // Saved under any name, a model loads back; a tensor of another type or shape is
+    // refused by name instead of converted or broadcast.
+    let other = dir.path().join("model.weights");
+    model.save(&other).unwrap();
+    assert_eq!(PatchNet::load(&other).unwrap().probabilities(&patches, 20).unwrap(), before);
+    for (tensor, changed, words) in [
+        ("fc8.bias", tch::Tensor::to_kind as fn(&tch::Tensor, tch::Kind) -> tch::Tensor, "Double"),
+        ("fc8.weight", |t: &tch::Tensor, _| t.narrow(0, 0, 1), "[1, 256]"),
+    ] {
+        model.save(&other).unwrap();
+        let tensors: Vec<(String, tch::Tensor)> = tch::Tensor::read_safetensors(&other)
+            .unwrap()
+            .into_iter()
+            .map(|(name, t)| if name == tensor { (name, changed(&t, tch::Kind::Double)) } else { (name, t) })
+            .collect();
+        tch::Tensor::write_safetensors(&tensors, &other).unwrap();
+        let err = PatchNet::load(&other).unwrap_err().to_string();
+        assert!(err.contains(&format!("tensor `{tensor}`")) && err.contains(words), "{err}");
+    }
 }
 
 #[test]

@@ -15,8 +15,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::DemoError;
 use crate::format::{self, METADATA_NAME};
-use crate::model::{DemoInfo, Scene, Source, check_name};
-use crate::read::{Recovered, read_partial_bytes, recover};
+use crate::model::{DemoInfo, Scene, check_name};
+use crate::read::{Recovered, recover, scripted_or_nothing};
 use crate::write::{ArmSpec, DemoWriter, PARTIAL_SUFFIX};
 
 /// The index file's name.
@@ -116,8 +116,8 @@ impl Library {
     /// recorded (its `<id>.mcap.partial`, its writer gone), so that it can be performed
     /// again: a scripted demo whose outcome was never judged is not one to recover. A
     /// recording of another source is left for [`Library::recover_all`], and so is one
-    /// of a newer format; one that kept not even its scene holds nothing to recover and
-    /// goes too. Returns whether a file was removed.
+    /// whose metadata is of another format or unreadable; one that kept no metadata at
+    /// all holds nothing to recover and goes too. Returns whether a file was removed.
     ///
     /// # Errors
     /// [`DemoError::Busy`] while its writer is alive; [`DemoError::Io`].
@@ -130,15 +130,13 @@ impl Library {
         };
         crate::write::lock_recording(&file, &partial)?;
         let bytes = std::fs::read(&partial).map_err(DemoError::io(&partial, "reading the recording"))?;
-        let discard = match read_partial_bytes(&bytes, &partial) {
-            Ok(demo) => demo.info.source == Source::Scripted,
-            Err(e) => matches!(e, DemoError::Corrupt { .. }),
-        };
+        let discard = scripted_or_nothing(&bytes);
         if discard {
-            drop(file);
+            // Removed under its lock, so that no `recover` takes it up meanwhile.
             std::fs::remove_file(&partial).map_err(DemoError::io(&partial, "removing the unfinished recording"))?;
             crate::write::sync_dir(&partial)?;
         }
+        drop(file);
         Ok(discard)
     }
 

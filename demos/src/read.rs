@@ -315,6 +315,18 @@ fn assemble(scan: &Scan, path: &Path, partial: bool) -> Result<Demo, DemoError> 
     Ok(demo)
 }
 
+/// Whether the bytes of a recording cut short are those of a scripted demo (its last
+/// metadata record says so, however little else survived) or hold no metadata record at
+/// all, and so nothing to recover; metadata of another format version, or unreadable, is
+/// neither.
+pub(crate) fn scripted_or_nothing(bytes: &[u8]) -> bool {
+    match scan(bytes, true).info {
+        None => true,
+        Some(Ok(info)) => info.source == crate::model::Source::Scripted,
+        Some(Err(_)) => false,
+    }
+}
+
 /// The demo a recording cut short holds, from every complete chunk (what [`recover`]
 /// writes out); `path` names the bytes in errors.
 ///

@@ -160,7 +160,11 @@ impl DemoWriter {
     /// [`DemoError::Io`].
     pub(crate) fn amend(&mut self, info: DemoInfo, path: PathBuf) -> Result<(), DemoError> {
         let partial = partial_path(&path);
-        if partial != self.partial {
+        if partial == self.partial {
+            self.send(Command::Amend(info.clone()))?;
+        } else {
+            // Linked under the new name, amended on disk, then unlinked from the old: until
+            // the last step the old name still holds the recording as it was.
             std::fs::hard_link(&self.partial, &partial).map_err(|e| {
                 if e.kind() == std::io::ErrorKind::AlreadyExists {
                     DemoError::Exists { path: partial.clone() }
@@ -168,12 +172,19 @@ impl DemoWriter {
                     DemoError::Io { path: partial.clone(), action: "moving the recording", source: e }
                 }
             })?;
-            sync_dir(&partial)?;
-            std::fs::remove_file(&self.partial).map_err(DemoError::io(&self.partial, "moving the recording"))?;
+            let moved = sync_dir(&partial)
+                .and_then(|()| self.send(Command::Amend(info.clone())))
+                .and_then(|()| self.flush())
+                .and_then(|()| {
+                    std::fs::remove_file(&self.partial).map_err(DemoError::io(&self.partial, "moving the recording"))
+                });
+            if let Err(e) = moved {
+                let _ = std::fs::remove_file(&partial);
+                return Err(e);
+            }
             sync_dir(&self.partial)?;
             self.partial = partial;
         }
-        self.send(Command::Amend(info.clone()))?;
         self.info = info;
         self.path = path;
         Ok(())

@@ -242,6 +242,10 @@ fn descend(
             }
         }
     }
+    // The last step accepted counts too.
+    if e.norm() < best.0 {
+        *best = (e.norm(), dp, dtheta);
+    }
     (dp <= params.position_tolerance_m && dtheta <= params.rotation_tolerance_rad).then_some((dp, dtheta))
 }
 

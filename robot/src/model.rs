@@ -224,7 +224,18 @@ impl RobotModel {
             let limits = (kind != JointKind::Continuous)
                 .then_some(Limits { lower: j.limit.lower, upper: j.limit.upper })
                 .map(|l| {
-                    if l.lower.is_finite() && l.upper.is_finite() && l.lower <= l.upper {
+                    if !(l.lower.is_finite() && l.upper.is_finite()) {
+                        Err(self.bad_joint(
+                            &j.name,
+                            "limit",
+                            format!(
+                                "lower {} and upper {}: finite values expected (a {} joint needs <limit lower upper>)",
+                                l.lower,
+                                l.upper,
+                                if kind == JointKind::Prismatic { "prismatic" } else { "revolute" }
+                            ),
+                        ))
+                    } else if l.lower <= l.upper {
                         Ok(l)
                     } else {
                         Err(self.bad_joint(
@@ -235,6 +246,14 @@ impl RobotModel {
                     }
                 })
                 .transpose()?;
+            // Every timing divides by it: an absent <limit> reads as 0.
+            if !(j.limit.velocity.is_finite() && j.limit.velocity > 0.0) {
+                return Err(self.bad_joint(
+                    &j.name,
+                    "limit.velocity",
+                    format!("{}: a positive velocity limit expected (<limit velocity=...>)", j.limit.velocity),
+                ));
+            }
             joints.push(Joint {
                 name: j.name.clone(),
                 kind,
@@ -360,6 +379,13 @@ mod tests {
         let swapped = TWO_LINK.replace("lower=\"-1\" upper=\"1\"", "lower=\"1\" upper=\"-1\"");
         let err = RobotModel::from_str(&swapped, Path::new("t.urdf")).unwrap().chain("a", "d").unwrap_err();
         assert!(matches!(err, RobotError::BadJoint { field: "limit", .. }), "{err}");
+        // A joint without a speed limit would make every timed motion crawl.
+        let still = TWO_LINK.replace("velocity=\"2\"", "velocity=\"0\"");
+        let err = RobotModel::from_str(&still, Path::new("t.urdf")).unwrap().chain("a", "d").unwrap_err();
+        assert!(
+            matches!(err, RobotError::BadJoint { field: "limit.velocity", ref joint, .. } if joint == "j1"),
+            "{err}"
+        );
     }
 
     #[test]

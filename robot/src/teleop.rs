@@ -207,6 +207,14 @@ pub fn close_gripper(sim: &mut impl Simulator, arm: Arm) -> Result<Option<Held>,
 /// # Errors
 /// As [`move_arm`], or when the description cannot reach its home.
 pub fn home(sim: &mut impl Simulator, arm: Arm, params: &MotionParams) -> Result<f64, RobotError> {
-    let q = sim.pr2().home_configuration(arm, sim.torso_m())?;
+    let mut q = sim.pr2().home_configuration(arm, sim.torso_m())?;
+    // A continuous joint (forearm and wrist roll) goes to the turn of its home angle
+    // nearest where it is, never unwinding the turns a motion wound up.
+    let now = sim.arm_joints(arm)?;
+    for ((home, &at), joint) in q.iter_mut().zip(&now).zip(&sim.pr2().arm(arm).joints) {
+        if joint.limits.is_none() {
+            *home += std::f64::consts::TAU * ((at - *home) / std::f64::consts::TAU).round();
+        }
+    }
     move_arm(sim, arm, &q, params)
 }

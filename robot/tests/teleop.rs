@@ -170,15 +170,34 @@ fn switching_arms_jogs_the_other_gripper_only() {
 }
 
 #[test]
-fn home_returns_from_anywhere() {
+fn home_returns_from_anywhere_the_short_way_round() {
+    use std::f64::consts::{PI, TAU};
     let mut sim = Kinematic::new();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-    let q = random_configuration(sim.pr2.arm(Arm::Left), &mut rng);
-    sim.reset_arm(Arm::Left, &q).unwrap();
-    home(&mut sim, Arm::Left, &MotionParams::default()).unwrap();
     let home_q = sim.pr2.home_configuration(Arm::Left, 0.2).unwrap();
-    let reached = sim.arm_joints(Arm::Left).unwrap();
-    assert!(reached.iter().zip(&home_q).all(|(a, b)| (a - b).abs() < 3e-3), "{reached:?} vs {home_q:?}");
+    let continuous: Vec<bool> = sim.pr2.arm(Arm::Left).joints.iter().map(|j| j.limits.is_none()).collect();
+    assert!(continuous.iter().any(|&c| c), "the PR2's forearm and wrist roll are continuous");
+    for wound in [0.0, 2.0 * TAU] {
+        let mut q = random_configuration(sim.pr2.arm(Arm::Left), &mut rng);
+        // Turns wound up on the continuous joints, as tool-frame jogs can.
+        for (v, &c) in q.iter_mut().zip(&continuous) {
+            if c {
+                *v += wound;
+            }
+        }
+        sim.reset_arm(Arm::Left, &q).unwrap();
+        home(&mut sim, Arm::Left, &MotionParams::default()).unwrap();
+        let reached = sim.arm_joints(Arm::Left).unwrap();
+        for (k, ((a, b), start)) in reached.iter().zip(&home_q).zip(&q).enumerate() {
+            let d = a - b;
+            if continuous[k] {
+                assert!((d - TAU * (d / TAU).round()).abs() < 3e-3, "joint {k}: {a} is not the angle {b}");
+                assert!((a - start).abs() <= PI + 3e-3, "joint {k} unwound from {start} to {a}");
+            } else {
+                assert!(d.abs() < 3e-3, "joint {k}: {a} vs {b}");
+            }
+        }
+    }
 }
 
 #[test]

@@ -82,7 +82,7 @@ pub struct TrainArgs {
     /// Seed of initialisation and shuffling.
     #[arg(long, default_value_t = 0)]
     pub seed: i64,
-    /// cpu (training on a GPU needs a CUDA build of lfd).
+    /// `cpu`, the only device lfd trains on.
     #[arg(long, default_value = "cpu")]
     pub device: String,
 }
@@ -273,6 +273,13 @@ fn eval(args: &EvalArgs) -> Result<()> {
         );
     }
     let (x, y) = data.select(|s| args.all || is_validation(s.seed));
+    if y.is_empty() {
+        bail!(
+            "--data {}: no held-out patches (scenes whose seed is 4 modulo 5) to evaluate on; --all evaluates on \
+             every scene",
+            args.data.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(" ")
+        );
+    }
     let k = model.info.classes.len();
     let p = model.probabilities(&x, y.len())?;
     let predicted: Vec<usize> = p.chunks_exact(k).map(lfd_appearance::cnn::argmax).collect();

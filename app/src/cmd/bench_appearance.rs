@@ -41,16 +41,23 @@ pub fn run(args: &AppearanceArgs) -> Result<()> {
         }
     }
     let [plain, packed] = best.map(|s| f64::from(args.patches) / s);
+    // Without oneDNN the packed engine falls back to the plain layers.
+    let onednn = tch::utils::has_mkldnn();
     if args.json {
         println!(
             "{}",
-            serde_json::json!({ "patches": args.patches, "threads": threads, "seconds": best[1], "patches_per_s": packed, "plain_patches_per_s": plain, "speedup": packed / plain })
+            serde_json::json!({ "patches": args.patches, "threads": threads, "seconds": best[1], "patches_per_s": packed, "plain_patches_per_s": plain, "speedup": packed / plain, "onednn": onednn })
         );
-    } else {
+    } else if onednn {
         println!(
             "patch CNN, batch 256, {threads} threads, {} patches: {packed:.0} patches/s with oneDNN-packed convolutions, {plain:.0} with the plain layers ({:.2}x)",
             args.patches,
             packed / plain
+        );
+    } else {
+        println!(
+            "patch CNN, batch 256, {threads} threads, {} patches: {plain:.0} patches/s with the plain layers (this libtorch has no oneDNN to pack the convolutions for)",
+            args.patches
         );
     }
     Ok(())

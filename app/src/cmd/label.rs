@@ -68,7 +68,7 @@ pub fn run(args: &Args) -> Result<()> {
         })
         .collect::<Result<_>>()?;
     let (width, height, rgb) = read_png(&args.image)?;
-    let crop = workspace_crop(&args.camera)?;
+    let crop = workspace_crop(&args.camera, &args.image, [width, height])?;
     let model = PatchNet::load(&args.model)?;
     let points = PixelPoints { positions: &cloud.points, rgb: colors, pixels: &pixels };
     let kept = label(points, width, height, &rgb, crop, &model)
@@ -111,10 +111,26 @@ fn read_png(path: &Path) -> Result<(u32, u32, Vec<u8>)> {
     Ok((info.width, info.height, rgb))
 }
 
-/// The table's top as a crop box, from `scene.json`'s `table` (absent: no crop).
-fn workspace_crop(path: &Path) -> Result<Option<Crop>> {
+/// The table's top as a crop box, from `scene.json`'s `table` (absent: no crop), once its
+/// `camera` (when given) is found to be the one that took `image`, of `size` pixels.
+fn workspace_crop(path: &Path, image: &Path, size: [u32; 2]) -> Result<Option<Crop>> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let scene: Value = serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    if let Some(camera) = scene.get("camera") {
+        let side = |field: &str| camera.get(field).and_then(Value::as_u64);
+        let said = [side("width"), side("height")];
+        if said != size.map(|s| Some(u64::from(s))) {
+            bail!(
+                "{}: field `camera.width`/`camera.height`: {}x{} pixels, the size of {}, expected; found {:?}x{:?}",
+                path.display(),
+                size[0],
+                size[1],
+                image.display(),
+                said[0],
+                said[1]
+            );
+        }
+    }
     let Some(table) = scene.get("table") else { return Ok(None) };
     let pair = |field: &str| -> Result<[f64; 2]> {
         let v: Option<Vec<f64>> =

@@ -228,12 +228,16 @@ fn chains(
         let attempts = demonstrate_chain(sim, library, model, seed, &config.table)?;
         let mut line = format!("rope {seed}:");
         for (step, attempt) in &attempts {
-            if let (Attempt::Kept(..), Some((_, n))) = (attempt, kept.iter_mut().find(|(s, _)| s == step)) {
+            if let (Attempt::Kept(..) | Attempt::Present(_), Some((_, n))) =
+                (attempt, kept.iter_mut().find(|(s, _)| s == step))
+            {
                 *n += 1;
             }
             write!(line, " step {} {};", step.number(), describe(attempt))?;
         }
-        if attempts.len() == RopeStep::ALL.len() && matches!(attempts.last(), Some((_, Attempt::Kept(..)))) {
+        if attempts.len() == RopeStep::ALL.len()
+            && matches!(attempts.last(), Some((_, Attempt::Kept(..) | Attempt::Present(_))))
+        {
             knotted += 1;
             bar.inc(1);
         }

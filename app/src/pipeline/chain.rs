@@ -3,7 +3,7 @@
 //! the demos of that step. A trial ends at the first step whose outcome is wrong or
 //! whose transfer is refused.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use lfd_appearance::cnn::PatchNet;
 use lfd_demos::Library;
 use lfd_robot::scene::rope::RopeStep;
@@ -11,7 +11,8 @@ use lfd_robot::sim::Simulator;
 use serde::Serialize;
 
 use super::config::TransferConfig;
-use super::transfer::{Report, TestScene, is_refusal, lay_out, see, transfer_seen};
+use super::execute::is_refusal;
+use super::transfer::{Report, TestScene, lay_out, see, transfer_seen};
 use super::viz::Viz;
 
 /// One attempt at the knot.
@@ -41,10 +42,11 @@ pub fn tie(
     no_prior: bool,
     viz: &Viz,
 ) -> Result<Trial> {
-    lay_out(sim, &TestScene::Generate { step: RopeStep::NoCrossing, seed })?;
+    lay_out(sim, &TestScene::Generate { step: RopeStep::NoCrossing, seed })
+        .with_context(|| format!("rope {seed}: laying it out"))?;
     let mut trial = Trial { seed, steps: Vec::new(), refused: None, knotted: false };
     for step in RopeStep::ALL {
-        let seen = see(sim, step, model)?;
+        let seen = see(sim, step, model).with_context(|| format!("rope {seed}, step {}", step.number()))?;
         match transfer_seen(sim, &seen, library, config, no_prior, viz) {
             Ok(report) => {
                 let right = report.outcome.success;

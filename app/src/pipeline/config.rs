@@ -107,7 +107,8 @@ pub struct ExecutionConfig {
     /// Seconds the world runs after the trajectory before the outcome is judged.
     pub settle_secs: f64,
     /// A demo's manipulation is its stretch with the tool within this height above the
-    /// table, metres; it is warped and followed, the moves to and from it are planned.
+    /// table, metres; it is warped and followed. The arm reaches its first pose in one
+    /// joint-space move from where it stands (the lead-in) and goes home after it.
     pub manipulation_height_m: f64,
     /// How many of the best-ranked demos are tried, in order, until one's warped
     /// trajectory can be followed.

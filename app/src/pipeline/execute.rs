@@ -1,8 +1,9 @@
-//! Trajectory transfer: the chosen demo's gripper poses warped into the test scene by
-//! the registration's `f` (positions by `f`, orientations by its Jacobian projected onto
-//! SO(3)), segment by segment between gripper events, turned into joint trajectories by
-//! IK under the joint limits, timed, and played on the simulator with the demo's
-//! gripper events.
+//! Trajectory transfer: the chosen demo's gripper poses over its manipulation (its
+//! samples near the table) warped into the test scene by the registration's `f`
+//! (positions by `f`, orientations by its Jacobian projected onto SO(3)), turned into
+//! joint trajectories by IK under the joint limits, timed, and played on the simulator
+//! with the demo's gripper events. Refusals name the segment (between gripper events
+//! and marks) of the pose that cannot be followed.
 
 use anyhow::{Result, bail};
 use lfd_demos::model::CLOSED_BELOW_M;
@@ -44,6 +45,27 @@ pub struct Plan {
 /// and its gripper neither opens nor closes, radians.
 const STILL_RAD: f64 = 0.01;
 
+/// Demos refused before anything of them was executed: their warped trajectories cannot
+/// be followed (a pose out of reach, a joint that would jump, nothing near the table to
+/// manipulate). The reasons, one per demo, best-ranked first.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Refused(pub Vec<String>);
+
+impl std::fmt::Display for Refused {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0.join("\n"))
+    }
+}
+
+impl std::error::Error for Refused {}
+
+/// Whether `error` is a [`Refused`] transfer, as opposed to a failure of the library,
+/// model, registration or simulator.
+#[must_use]
+pub fn is_refusal(error: &anyhow::Error) -> bool {
+    error.downcast_ref::<Refused>().is_some()
+}
+
 /// Plans the transfer of `demo` by the warp `f` for the robot as it stands in `sim`, over
 /// a table whose top is at `table_top_m`: each moving arm's manipulation (its samples
 /// near the table, with the gripper events among them) is warped and solved by IK, with a
@@ -54,8 +76,10 @@ const STILL_RAD: f64 = 0.01;
 /// ([`tilted_for_reach`]), the demo is refused.
 ///
 /// # Errors
-/// A warped pose the arm cannot reach (named by segment, time and position) or that
-/// would make a joint jump; nothing is executed then.
+/// [`Refused`] for a warped pose the arm cannot reach (named by segment, time and
+/// position) or that would make a joint jump, a warp that cannot carry a pose, and a demo
+/// with nothing near the table; nothing is executed then. A demo arm that is neither
+/// `left` nor `right`, and simulator errors.
 pub fn plan(sim: &impl Simulator, demo: &Demo, f: &Tps, table_top_m: f64, config: &ExecutionConfig) -> Result<Plan> {
     let ik = &config.ik();
     let segments = demo.segments();
@@ -75,7 +99,8 @@ pub fn plan(sim: &impl Simulator, demo: &Demo, f: &Tps, table_top_m: f64, config
         }
     }
     // Each arm's manipulation: from its first to its last sample near the table. The
-    // moves from and back to the arm's rest are free-space motions, planned, not warped.
+    // moves from and back to the arm's rest are not warped: a joint-space move to the
+    // first warped pose (the lead-in), and home after the last.
     let near = |s: &lfd_demos::ArmSample| s.world_from_tool.translation[2] < table_top_m + config.manipulation_height_m;
     let manipulations: Vec<(Arm, &ArmTrajectory, &[lfd_demos::ArmSample])> = moving
         .iter()
@@ -96,21 +121,28 @@ pub fn plan(sim: &impl Simulator, demo: &Demo, f: &Tps, table_top_m: f64, config
             .iter()
             .enumerate()
             .map(|(i, pose)| {
-                Ok(isometry_of_matrix(&warp_pose_on_plane(f, &pose.to_homogeneous(), i, &Vector3::z_axis())?))
+                warp_pose_on_plane(f, &pose.to_homogeneous(), i, &Vector3::z_axis())
+                    .map(|m| isometry_of_matrix(&m))
+                    .map_err(|e| Refused(vec![format!("{} arm: {e}", arm.name())]))
             })
-            .collect::<Result<Vec<_>>>()?;
+            .collect::<Result<Vec<_>, Refused>>()?;
         // A one-arm demo may be performed by either arm: the warp can carry its poses to
         // the side of the table the other arm reaches.
         // And the fingers are alike: the gripper may close turned half way round.
         let arms_to_try = if moving.len() == 1 { vec![arm, arm.other()] } else { vec![arm] };
         let turned: Vec<Isometry3<f64>> = warped.iter().map(turned_gripper).collect();
-        // Last, the same poses tilted where they lie far from the arm's shoulder.
+        // Last, the same poses tilted where they lie far from the arm's shoulder (where
+        // none does, the tilted poses are the ones tried already).
         let tilted: Vec<(Arm, Vec<Isometry3<f64>>)> = arms_to_try
             .iter()
             .flat_map(|&a| {
                 let shoulder = sim.pr2().shoulder(a, sim.torso_m());
-                [&warped, &turned].map(|poses| (a, poses.iter().map(|p| tilted_for_reach(p, &shoulder)).collect()))
+                [&warped, &turned].map(|poses| {
+                    let leaning: Vec<Isometry3<f64>> = poses.iter().map(|p| tilted_for_reach(p, &shoulder)).collect();
+                    (a, (leaning != *poses).then_some(leaning))
+                })
             })
+            .filter_map(|(a, leaning)| leaning.map(|l| (a, l)))
             .collect();
         let variants = arms_to_try
             .iter()
@@ -144,20 +176,22 @@ pub fn plan(sim: &impl Simulator, demo: &Demo, f: &Tps, table_top_m: f64, config
                 }
             }
         }
-        let Some((by, start, joints, warped)) = solved else { bail!("{}", refusals.join("; and with the ")) };
+        let Some((by, start, joints, warped)) = solved else {
+            return Err(Refused(vec![refusals.join("; and with the ")]).into());
+        };
         solved_arms.push((by, trajectory, samples, start, joints));
         arms.push(WarpedArm { arm: by, demo: demo_poses, warped });
     }
     if solved_arms.is_empty() && moving.is_empty() {
-        bail!("demo `{}`: no arm moves", demo.info.id);
+        return Err(Refused(vec![format!("demo `{}`: no arm moves", demo.info.id)]).into());
     }
     if solved_arms.is_empty() {
-        bail!(
+        let why = format!(
             "demo `{}`: no arm comes within {} m of the table (`execution.manipulation_height_m`), so nothing \
              of it is manipulation",
-            demo.info.id,
-            config.manipulation_height_m
+            demo.info.id, config.manipulation_height_m
         );
+        return Err(Refused(vec![why]).into());
     }
     // The lead-in gives every arm time to reach its first pose; the demo's clock runs
     // from its end.

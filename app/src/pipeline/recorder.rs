@@ -75,7 +75,7 @@ impl<S: Simulator> Observer<S> for Recorder {
         let time_ns = ((sim.time_secs() - start) * 1e9).round() as u64;
         for arm in Arm::BOTH {
             let pushed = arm_sample(sim, arm, time_ns)
-                .map_err(|e| DemoError::field("arm", e.to_string()))
+                .map_err(|e| DemoError::field(&format!("arms.{}", arm.name()), format!("sampling the simulator: {e}")))
                 .and_then(|s| self.writer.push(arm.name(), s));
             if let Err(e) = pushed {
                 self.failed = Some(e);

@@ -176,7 +176,7 @@ pub fn select(
                 scene.classes.join("/")
             ),
             // Scored without an appearance term it would outrank every labelled demo.
-            None if !no_prior => bail!(
+            None if params.exact.prior.is_some() => bail!(
                 "{}: demo `{}` has no class probabilities, which the appearance prior needs: \
                  rank without it (--no-prior), or remove the demo",
                 c.path.display(),

@@ -73,7 +73,8 @@ pub fn demonstrate(
 /// Demonstrates the three steps one after the other on the straight rope of `seed`, each
 /// from the rope the carry before it left, as a teleoperator records a whole knot split
 /// into steps. The chain ends at the first step that is not kept; the attempts of the
-/// steps tried come back in order.
+/// steps tried come back in order. A rope whose chain an earlier run performed comes
+/// back as the [`Attempt::Present`] demos it kept.
 ///
 /// # Errors
 /// As [`demonstrate`].
@@ -84,6 +85,15 @@ pub fn demonstrate_chain(
     seed: u64,
     table: &Table,
 ) -> Result<Vec<(RopeStep, Attempt)>> {
+    let id = |step: RopeStep| format!("rope-step{}-chain{seed}", step.number());
+    // A chain an earlier run performed is not performed again: what it kept stands.
+    let present: Vec<(RopeStep, Attempt)> = RopeStep::ALL
+        .into_iter()
+        .filter_map(|step| library.finished(&id(step)).map(|path| (step, Attempt::Present(path))))
+        .collect();
+    if !present.is_empty() {
+        return Ok(present);
+    }
     sim.reset()?;
     let first = RopeStep::NoCrossing;
     let mut frame = match generate(sim, Task::Rope, &first.number().to_string(), seed, table) {
@@ -93,7 +103,7 @@ pub fn demonstrate_chain(
     };
     let mut attempts = Vec::new();
     for step in RopeStep::ALL {
-        let id = format!("rope-step{}-chain{seed}", step.number());
+        let id = id(step);
         let origin = if step == first {
             SceneOrigin::generated(id, step, seed)
         } else {

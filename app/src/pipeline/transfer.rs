@@ -18,7 +18,7 @@ use nalgebra::Point3;
 use serde::Serialize;
 
 use super::config::TransferConfig;
-use super::execute::{Plan, plan};
+use super::execute::{Plan, Refused, plan};
 use super::observe::Observed;
 use super::perceive::{Labelled, label_frame};
 use super::select::{Progress, Ranked, Selection, candidates, select};
@@ -195,27 +195,6 @@ pub fn see(sim: &mut impl Simulator, step: RopeStep, model: &PatchNet) -> Result
     Ok(Seen { step, labelled })
 }
 
-/// A transfer refused before anything was executed: none of the best-ranked demos'
-/// warped trajectories could be followed (a pose out of reach, a joint that would jump).
-/// The reasons, one per demo tried, best-ranked first.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Refused(pub Vec<String>);
-
-impl std::fmt::Display for Refused {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0.join("\n"))
-    }
-}
-
-impl std::error::Error for Refused {}
-
-/// Whether `error` is a [`Refused`] transfer, as opposed to a failure of the library,
-/// model, registration or simulator.
-#[must_use]
-pub fn is_refusal(error: &anyhow::Error) -> bool {
-    error.downcast_ref::<Refused>().is_some()
-}
-
 /// Reads the step's demos from `library`, ranks them for the scene and plans the
 /// best-ranked one the robot can follow (trying up to `execution.candidates`).
 /// `progress` hears of each stage and of each demo's fit as it ends.
@@ -245,7 +224,11 @@ pub fn choose(
             Ok(planned) => {
                 return Ok(Chosen { selection, rank, registration, planned, refused, selection_seconds });
             }
-            Err(e) => refused.push(format!("transferring demo `{}`: nothing was executed: {e:#}", demo.info.id)),
+            Err(e) => {
+                let why = e.downcast::<Refused>()?;
+                let id = &demo.info.id;
+                refused.extend(why.0.iter().map(|w| format!("transferring demo `{id}`: nothing was executed: {w}")));
+            }
         }
     }
     Err(Refused(refused).into())

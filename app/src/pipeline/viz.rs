@@ -90,15 +90,19 @@ impl Viz {
     /// its name.
     ///
     /// # Errors
-    /// A recording that cannot be renamed into place.
+    /// A recording that could not be written whole or renamed into place (it is removed
+    /// then, and an earlier recording of that name stays as it was).
     pub fn finish(&mut self) -> Result<()> {
-        if let Some(rec) = self.rec.take() {
-            let _ = rec.flush_blocking();
+        let flushed = self.rec.take().map(|rec| rec.flush_blocking());
+        let Some((partial, path)) = self.saving.take() else { return Ok(()) };
+        let saved = match flushed {
+            Some(Err(e)) => Err(anyhow::anyhow!("writing it: {e}")),
+            _ => std::fs::rename(&partial, &path).map_err(anyhow::Error::from),
+        };
+        if saved.is_err() {
+            let _ = std::fs::remove_file(&partial);
         }
-        if let Some((partial, path)) = self.saving.take() {
-            std::fs::rename(&partial, &path).with_context(|| format!("saving the recording {}", path.display()))?;
-        }
-        Ok(())
+        saved.with_context(|| format!("saving the recording {}", path.display()))
     }
 
     fn log(&self, path: &str, what: &impl rerun::AsComponents) {

@@ -11,7 +11,7 @@ use lfd_demos::{Entry, Library};
 use lfd_robot::pr2::Arm;
 use lfd_robot::scene::rope::RopeStep;
 use lfd_robot::teleop::{Jog, JogFrame};
-use ratatui::crossterm::event::{KeyCode, KeyEvent};
+use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
 use super::keys::{Action, JogAxis, Keymap, Scope};
 use super::messages::{CameraImage, Control, Level, PlaybackState, Recording, Request, RobotState, Update};
@@ -358,16 +358,16 @@ impl App {
                     focus = (focus + FORM_FIELDS.len() - 1) % FORM_FIELDS.len();
                     self.modal = Some(Modal::Save { fields, focus });
                 }
-                code => {
-                    edit(&mut fields[focus], code);
+                _ => {
+                    edit(&mut fields[focus], key);
                     self.modal = Some(Modal::Save { fields, focus });
                 }
             },
             Modal::Scene(mut text) => match key.code {
                 KeyCode::Esc => {}
                 KeyCode::Enter => return self.pick_scene(&text),
-                code => {
-                    edit(&mut text, code);
+                _ => {
+                    edit(&mut text, key);
                     self.modal = Some(Modal::Scene(text));
                 }
             },
@@ -556,13 +556,16 @@ impl App {
     }
 }
 
-/// Edits a text field with a key: characters add, backspace removes.
-fn edit(text: &mut String, code: KeyCode) {
-    match code {
+/// Edits a text field with a key: characters add, backspace removes; chords with ctrl
+/// or alt type nothing.
+fn edit(text: &mut String, key: &KeyEvent) {
+    match key.code {
         KeyCode::Backspace => {
             text.pop();
         }
-        KeyCode::Char(c) if !c.is_control() => text.push(c),
+        KeyCode::Char(c) if !c.is_control() && !key.modifiers.intersects(KeyModifiers::CONTROL | KeyModifiers::ALT) => {
+            text.push(c);
+        }
         _ => {}
     }
 }

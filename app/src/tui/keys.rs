@@ -317,6 +317,9 @@ impl Keymap {
         let doc: toml::Table = text.parse().context("not TOML")?;
         let entries = table();
         let mut map = Self::default();
+        // Every action the file names loses its default keys before any is bound anew, so
+        // that a file may swap two actions' keys.
+        let mut named: Vec<(Scope, Action, String, Vec<Chord>)> = Vec::new();
         for (section, value) in &doc {
             let Some(scope) = Scope::ALL.iter().copied().find(|s| s.name() == section) else {
                 bail!(
@@ -338,14 +341,22 @@ impl Keymap {
                         .collect::<Result<_>>()?,
                     _ => bail!("`{field}`: a key or a list of keys expected"),
                 };
-                map.bindings.retain(|(s, _), a| !(*s == scope && *a == action));
-                for key in keys {
-                    let chord = Chord::parse(key).with_context(|| format!("`{field}`"))?;
-                    if let Some(other) = map.bindings.insert((scope, chord), action)
-                        && other != action
-                    {
-                        bail!("`{field}`: `{chord}` is bound to another action of `[{section}]` too");
-                    }
+                let chords = keys
+                    .into_iter()
+                    .map(|k| Chord::parse(k).with_context(|| format!("`{field}`")))
+                    .collect::<Result<_>>()?;
+                named.push((scope, action, field, chords));
+            }
+        }
+        for (scope, action, _, _) in &named {
+            map.bindings.retain(|(s, _), a| !(s == scope && a == action));
+        }
+        for (scope, action, field, chords) in named {
+            for chord in chords {
+                if let Some(other) = map.bindings.insert((scope, chord), action)
+                    && other != action
+                {
+                    bail!("`{field}`: `{chord}` is bound to another action of `[{}]` too", scope.name());
                 }
             }
         }
@@ -437,6 +448,16 @@ mod tests {
         assert_eq!(map.action(&[Scope::Record], &key(KeyCode::Char('w'), KeyModifiers::CONTROL)), Some(jog));
         assert_eq!(map.action(&[Scope::Record], &key(KeyCode::Char('w'), KeyModifiers::NONE)), None);
         assert_eq!(map.action(&[Scope::Record], &key(KeyCode::F(2), KeyModifiers::NONE)), Some(Action::Home));
+        // Two actions may trade keys, whichever the file names first.
+        let minus = Action::Jog(JogAxis { axis: 0, rotate: false, sign: -1 });
+        for text in [
+            "[record]\njog_x_plus = \"s\"\njog_x_minus = \"w\"\n",
+            "[record]\njog_x_minus = \"w\"\njog_x_plus = \"s\"\n",
+        ] {
+            let swapped = Keymap::parse(text).unwrap();
+            assert_eq!(swapped.action(&[Scope::Record], &key(KeyCode::Char('s'), KeyModifiers::NONE)), Some(jog));
+            assert_eq!(swapped.action(&[Scope::Record], &key(KeyCode::Char('w'), KeyModifiers::NONE)), Some(minus));
+        }
         for (text, expected) in [
             ("[recrod]\nhome = \"h\"\n", "section `[recrod]`"),
             ("[record]\nfly = \"h\"\n", "`record.fly`"),

@@ -48,9 +48,15 @@ pub fn enter(log: &Path) -> Result<Screen> {
     if let Ok(mut saved) = SAVED.lock() {
         *saved = Some(Saved { out, err });
     }
+    // A panic of the screen's thread gives the terminal back; one of another thread (the
+    // simulator's) does not: the screen goes on and says the simulator is gone, and the
+    // panic's message goes to the log with the rest of stderr.
     let hook = std::panic::take_hook();
+    let screen = std::thread::current().id();
     std::panic::set_hook(Box::new(move |info| {
-        leave();
+        if std::thread::current().id() == screen {
+            leave();
+        }
         hook(info);
     }));
     Terminal::new(CrosstermBackend::new(tty)).context("setting up the terminal")

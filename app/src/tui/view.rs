@@ -176,7 +176,8 @@ fn render_library(app: &App, frame: &mut Frame, area: Rect) {
     });
     let mut title = format!(" demos: {} ", app.entries.len());
     if app.partials > 0 {
-        let _ = write!(title, "| {} cut short (R recovers) ", app.partials);
+        let recovers = app.keys.key_of(Scope::Library, Action::Recover);
+        let _ = write!(title, "| {} cut short ({recovers} recovers) ", app.partials);
     }
     if app.unreadable > 0 {
         let _ = write!(title, "| {} unreadable ", app.unreadable);

@@ -198,11 +198,11 @@ impl<S: Simulator> Worker<S> {
                 self.stop_playback();
                 self.show(&scene)
             }
-            Request::StartRecording => self.start_recording(),
-            Request::Mark => self.mark(),
-            Request::StopRecording => self.stop_recording(),
-            Request::Save { task, step, notes } => self.save(&task, &step, &notes),
-            Request::Discard => self.discard(),
+            Request::StartRecording => self.on_recording(Self::start_recording),
+            Request::Mark => self.on_recording(Self::mark),
+            Request::StopRecording => self.on_recording(Self::stop_recording),
+            Request::Save { task, step, notes } => self.on_recording(|w| w.save(&task, &step, &notes)),
+            Request::Discard => self.on_recording(Self::discard),
             Request::Play(path) => self.play(&path),
             Request::Transfer { scene, no_prior } => {
                 let started = self.transfer(&scene, no_prior);
@@ -323,7 +323,6 @@ impl<S: Simulator> Worker<S> {
             marks: 0,
         };
         self.log(Level::Info, format!("recording {id}"));
-        self.publish_recording();
         Ok(())
     }
 
@@ -336,7 +335,6 @@ impl<S: Simulator> Worker<S> {
         recorder.mark(&self.sim, &label)?;
         let at = self.sim.time_secs() - *start_secs;
         self.log(Level::Info, format!("{label} starts at {at:.2} s"));
-        self.publish_recording();
         Ok(())
     }
 
@@ -346,7 +344,6 @@ impl<S: Simulator> Worker<S> {
         };
         let writer = recorder.into_writer().context("the recording failed and was discarded")?;
         self.rec = Rec::Stopped { writer, elapsed_secs: self.sim.time_secs() - start_secs, frames };
-        self.publish_recording();
         Ok(())
     }
 
@@ -364,7 +361,6 @@ impl<S: Simulator> Worker<S> {
         let path = writer.finish().context("saving the recording")?;
         self.log(Level::Info, format!("saved {}", path.display()));
         self.send(Update::Saved(path));
-        self.publish_recording();
         Ok(())
     }
 
@@ -375,8 +371,16 @@ impl<S: Simulator> Worker<S> {
         let id = writer.info().id.clone();
         writer.discard()?;
         self.log(Level::Info, format!("discarded {id}"));
-        self.publish_recording();
         Ok(())
+    }
+
+    /// Performs a request on the recording, then tells the screen how the recording
+    /// stands, whether the request succeeded or not (a failed save leaves it stopped, a
+    /// failed stop leaves none).
+    fn on_recording(&mut self, act: impl FnOnce(&mut Self) -> Result<()>) -> Result<()> {
+        let done = act(self);
+        self.publish_recording();
+        done
     }
 
     fn publish_recording(&self) {
