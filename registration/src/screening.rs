@@ -9,7 +9,12 @@
 //! paper eq. 6 enter through the majorisation
 //! `w |f - ybar|^2 <= |f - (w ybar + (1 - w) f_prev)|^2 + const` (for `w <= 1`): an
 //! unweighted fit to the blended targets never increases the weighted objective, so
-//! two such steps per annealing level stand in for the weighted fit.
+//! two such steps per annealing level stand in for the weighted fit. Weights above 1
+//! are taken as 1: they arise for the backward map when the source has more points than
+//! the target (its column sums settle at `(N + M f) / (M + N f)`, see
+//! [`crate::correspondence::Sinkhorn::normalize`]), so the screening `g` is then a
+//! little stiffer than the exact one. Screening only chooses which sources the exact
+//! pass ranks, and the exact pass uses the weights as they are.
 
 use faer::Mat;
 use nalgebra::DMatrix;

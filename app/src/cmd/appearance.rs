@@ -1,7 +1,7 @@
 //! `lfd appearance`: patch datasets labelled from simulation ground truth.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use lfd_appearance::cnn::{PatchNet, TrainParams};
@@ -252,11 +252,21 @@ fn train(args: &TrainArgs) -> Result<()> {
     if let Some(dir) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    model.save(&args.out)?;
+    // A model that appeared under the name while this one trained is not replaced: the
+    // training is kept under the first free name beside it.
+    let taken = |p: &Path| p.exists() || lfd_appearance::cnn::sidecar_path(p).exists();
+    let out = (0..1000)
+        .map(|n| if n == 0 { args.out.clone() } else { numbered(&args.out, n) })
+        .find(|p| !taken(p))
+        .with_context(|| format!("--out {}: it and the 999 numbered names beside it are taken", args.out.display()))?;
+    if out != args.out {
+        eprintln!("--out {} appeared while training: the model goes to {} instead", args.out.display(), out.display());
+    }
+    model.save(&out)?;
     println!(
         "trained on {} patches in {seconds:.0} s: best validation accuracy {best:.4}; model written to {}",
         train_y.len(),
-        args.out.display()
+        out.display()
     );
     Ok(())
 }
@@ -285,6 +295,13 @@ fn eval(args: &EvalArgs) -> Result<()> {
     let predicted: Vec<usize> = p.chunks_exact(k).map(lfd_appearance::cnn::argmax).collect();
     report(&model.info.classes, &y, &predicted, args.json, serde_json::json!({}));
     Ok(())
+}
+
+/// `dir/name.N.ext` beside `dir/name.ext`.
+fn numbered(path: &Path, n: u32) -> PathBuf {
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let ext = path.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_default();
+    path.with_file_name(format!("{stem}.{n}{ext}"))
 }
 
 fn baseline(args: &BaselineArgs) -> Result<()> {
@@ -360,5 +377,16 @@ fn report(classes: &[String], truth: &[i64], predicted: &[usize], json: bool, ab
     for c in 0..k {
         let row: Vec<String> = confusion[c].iter().map(|n| format!("{n:>6}")).collect();
         println!("{:<12} {:>9.4} {:>9.4}   {}", classes[c], precision[c], recall[c], row.join(""));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_taken_model_name_is_numbered_before_its_extension() {
+        assert_eq!(numbered(Path::new("m/rope.safetensors"), 2), Path::new("m/rope.2.safetensors"));
+        assert_eq!(numbered(Path::new("rope"), 1), Path::new("rope.1"));
     }
 }

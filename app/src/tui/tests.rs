@@ -347,6 +347,11 @@ fn a_small_terminal_gets_a_message_and_a_lost_simulator_is_reported() {
     let dir = tempfile::tempdir().unwrap();
     let mut app = app(&Library::new(dir.path()));
     insta::assert_snapshot!("too_small", draw(&app, 60, 20));
+    // A question asked while the screen is too small is asked in the message.
+    app.modal = Some(Modal::Quit);
+    let drawn = draw(&app, 60, 20);
+    assert!(drawn.contains("Unsaved recording.") && drawn.contains("discard it? y yes, n no"), "{drawn}");
+    app.modal = None;
     app.update(AppEvent::SimGone);
     assert!(app.log.back().is_some_and(|(l, t)| *l == Level::Error && t.contains("simulator has stopped")));
     app.update(AppEvent::Terminate);

@@ -24,8 +24,14 @@ pub const MIN_SIZE: (u16, u16) = (80, 24);
 pub fn render(app: &App, pr2: &Pr2, frame: &mut Frame) {
     let area = frame.area();
     if area.width < MIN_SIZE.0 || area.height < MIN_SIZE.1 {
+        // A question open behind the message is asked here, since its box cannot be drawn.
+        let asked = match app.modal {
+            Some(Modal::Quit) => " Unsaved recording. Quit and discard it? y yes, n no",
+            Some(_) => " A dialog is open behind this: enlarge the terminal to see it.",
+            None => "",
+        };
         let text = format!(
-            "The terminal is {}x{}: lfd record needs at least {}x{}. Enlarge it, or press {} to quit.",
+            "The terminal is {}x{}: lfd record needs at least {}x{}. Enlarge it, or press {} to quit.{asked}",
             area.width,
             area.height,
             MIN_SIZE.0,
