@@ -249,6 +249,25 @@ fn chained_demonstrations_record_each_step_from_the_rope_the_step_before_left() 
         let count = kept_ids.iter().filter(|id| id.starts_with(&format!("rope-step{n}-"))).count();
         assert!(out.contains(&format!("step {n}: {count} demos kept")), "{out}");
     }
+    // Run again, a chain that kept steps stands as it is, and what a run cut short left
+    // of its next step (a scripted recording never judged) goes.
+    let first = kept_ids.iter().find(|id| id.starts_with("rope-step1-")).expect("a chain kept step 1").clone();
+    let seed = first.rsplit("chain").next().unwrap_or_default().to_owned();
+    let next = (2..=3).find(|n| !kept_ids.contains(&format!("rope-step{n}-chain{seed}")));
+    let planted = next.map(|n| library.join(format!("rope-overhand/{n}/rope-step{n}-chain{seed}.mcap.partial")));
+    if let Some(planted) = &planted {
+        std::fs::create_dir_all(planted.parent().unwrap()).unwrap();
+        std::fs::copy(library.join(format!("rope-overhand/1/{first}.mcap")), planted).unwrap();
+    }
+    let o = lfd(&["demos", "synthesize", "--library", lib, "--chain", "--count", "1", "--tries", "3"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let again = text(&o);
+    let line = again.lines().find(|l| l.starts_with(&format!("rope {seed}:"))).expect("the rope's line");
+    assert!(line.contains(&format!("step 1 kept {lib}/rope-overhand/1/{first}.mcap (by an earlier run)")), "{line}");
+    assert!(planted.is_none_or(|p| !p.exists()), "the unfinished step was left: {again}");
+    let mut ids: Vec<String> = Library::new(&library).entries().0.iter().map(|e| e.info.id.clone()).collect();
+    ids.sort();
+    assert_eq!(ids, kept_ids, "{again}");
 }
 
 #[test]

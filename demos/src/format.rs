@@ -244,6 +244,17 @@ pub(crate) fn scene_messages(scene: &Scene, unix_ns: u64) -> Vec<(&'static str, 
 }
 
 /// Bytes per point: x y z (f32), r g b (u8), u v (u16), then K probabilities (f32).
+/// The largest record (or decompressed chunk) a reader accepts, bytes: far above any
+/// demo's, and a damaged length field cannot make the reader allocate more.
+pub(crate) const RECORD_LIMIT: usize = 1 << 29;
+
+/// The bytes of a scene's image (RGB), depth (f32) and cloud of `points` points with
+/// `classes` class probabilities: what its messages carry, in the one chunk they share.
+pub(crate) fn scene_bytes(pixels: usize, points: usize, classes: usize) -> usize {
+    let stride = cloud_layout(classes).0 as usize;
+    pixels.saturating_mul(3 + 4).saturating_add(points.saturating_mul(stride))
+}
+
 fn cloud_layout(classes: usize) -> (u32, Vec<PackedElementField>) {
     let field = |name: String, offset: u32, ty: NumericType| PackedElementField { name, offset, r#type: ty as i32 };
     let mut fields = vec![

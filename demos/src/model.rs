@@ -280,6 +280,23 @@ impl Scene {
         }
         c.world_from_camera.check("scene.camera.world_from_camera")?;
         let pixels = c.width as usize * c.height as usize;
+        // The scene's messages share one chunk, which a reader takes only up to its limit
+        // (a margin left for the encoding around the data).
+        let classes = self.cloud.probabilities.as_ref().map_or(0, |(k, _)| *k);
+        let bytes = crate::format::scene_bytes(pixels, self.cloud.points.len(), classes);
+        let most = crate::format::RECORD_LIMIT - (16 << 20);
+        if bytes > most {
+            return Err(DemoError::field(
+                "scene",
+                format!(
+                    "{bytes} bytes of image, depth and cloud ({}x{} pixels, {} points): at most {most} expected, \
+                     as much as a reader takes",
+                    c.width,
+                    c.height,
+                    self.cloud.points.len()
+                ),
+            ));
+        }
         if self.rgb.len() != 3 * pixels {
             return Err(DemoError::field(
                 "scene.rgb",

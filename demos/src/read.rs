@@ -39,9 +39,7 @@ const SCENE_SCHEMAS: [(&str, &str); 5] = [
     (format::CLOUD, "foxglove.PointCloud"),
 ];
 
-/// The largest record (or decompressed chunk) a reader accepts, bytes: far above any
-/// demo's, and a damaged length field cannot make the reader allocate more.
-const RECORD_LIMIT: usize = 1 << 29;
+use crate::format::RECORD_LIMIT;
 
 /// Reads the records of `bytes` in order; `lenient` accepts a file without an end (a
 /// recording cut short). Chunks are checked against their CRC before any of their records

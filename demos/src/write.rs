@@ -179,11 +179,14 @@ impl DemoWriter {
                     std::fs::remove_file(&self.partial).map_err(DemoError::io(&self.partial, "moving the recording"))
                 });
             if let Err(e) = moved {
+                // Back as it was: one name, and what the recording says it is.
                 let _ = std::fs::remove_file(&partial);
+                let _ = self.send(Command::Amend(self.info.clone())).and_then(|()| self.flush());
                 return Err(e);
             }
-            sync_dir(&self.partial)?;
-            self.partial = partial;
+            let old = std::mem::replace(&mut self.partial, partial);
+            (self.info, self.path) = (info, path);
+            return sync_dir(&old);
         }
         self.info = info;
         self.path = path;

@@ -71,9 +71,16 @@ fn bad_values_are_refused_at_write_with_the_field_named() {
     bad_id.info.id = "../escape".into();
     let mut bad_cloud = demo.clone();
     bad_cloud.scene.cloud.rgb.pop();
-    for (what, d, field) in
-        [("image", short_image, "scene.rgb"), ("id", bad_id, "id"), ("cloud", bad_cloud, "scene.cloud.rgb")]
-    {
+    // A camera whose image, depth and cloud a reader would refuse to take in (its
+    // images are never made: the size is refused first).
+    let mut huge = demo.clone();
+    (huge.scene.camera.width, huge.scene.camera.height) = (16_384, 8_192);
+    for (what, d, field) in [
+        ("image", short_image, "scene.rgb"),
+        ("id", bad_id, "id"),
+        ("cloud", bad_cloud, "scene.cloud.rgb"),
+        ("huge", huge, "bytes of image, depth and cloud (16384x8192 pixels, 10 points): at most"),
+    ] {
         let err = DemoWriter::create(
             &dir.path().join(format!("{what}.mcap")),
             d.info.clone(),

@@ -336,6 +336,22 @@ impl Pr2 {
         Ok(solve_ik(self.arm(arm), &target, &side, &IkParams::default())?.joints)
     }
 
+    /// [`Pr2::home_configuration`] for an arm whose joints are `now`: each continuous
+    /// joint (forearm and wrist roll) at the turn of its home angle nearest where it is,
+    /// so that going home never unwinds the turns a motion wound up.
+    ///
+    /// # Errors
+    /// As [`Pr2::home_configuration`].
+    pub fn home_near(&self, arm: Arm, torso_m: f64, now: &[f64]) -> Result<Vec<f64>, RobotError> {
+        let mut q = self.home_configuration(arm, torso_m)?;
+        for ((home, &at), joint) in q.iter_mut().zip(now).zip(&self.arm(arm).joints) {
+            if joint.limits.is_none() {
+                *home += std::f64::consts::TAU * ((at - *home) / std::f64::consts::TAU).round();
+            }
+        }
+        Ok(q)
+    }
+
     /// `base_footprint_from_camera` (optical frame: z forward, x right, y down).
     #[must_use]
     pub fn camera_pose(&self, torso_m: f64, pan: f64, tilt: f64) -> Isometry3<f64> {

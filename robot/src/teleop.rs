@@ -202,19 +202,12 @@ pub fn close_gripper(sim: &mut impl Simulator, arm: Arm) -> Result<Option<Held>,
     Ok(held)
 }
 
-/// Moves the arm to its home configuration.
+/// Moves the arm to its home configuration ([`crate::pr2::Pr2::home_near`]: continuous
+/// joints the short way round).
 ///
 /// # Errors
 /// As [`move_arm`], or when the description cannot reach its home.
 pub fn home(sim: &mut impl Simulator, arm: Arm, params: &MotionParams) -> Result<f64, RobotError> {
-    let mut q = sim.pr2().home_configuration(arm, sim.torso_m())?;
-    // A continuous joint (forearm and wrist roll) goes to the turn of its home angle
-    // nearest where it is, never unwinding the turns a motion wound up.
-    let now = sim.arm_joints(arm)?;
-    for ((home, &at), joint) in q.iter_mut().zip(&now).zip(&sim.pr2().arm(arm).joints) {
-        if joint.limits.is_none() {
-            *home += std::f64::consts::TAU * ((at - *home) / std::f64::consts::TAU).round();
-        }
-    }
+    let q = sim.pr2().home_near(arm, sim.torso_m(), &sim.arm_joints(arm)?)?;
     move_arm(sim, arm, &q, params)
 }

@@ -284,10 +284,13 @@ fn eval(args: &EvalArgs) -> Result<()> {
     }
     let (x, y) = data.select(|s| args.all || is_validation(s.seed));
     if y.is_empty() {
+        let data = args.data.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(" ");
+        if args.all {
+            bail!("--data {data}: no patches to evaluate on");
+        }
         bail!(
-            "--data {}: no held-out patches (scenes whose seed is 4 modulo 5) to evaluate on; --all evaluates on \
-             every scene",
-            args.data.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(" ")
+            "--data {data}: no held-out patches (scenes whose seed is 4 modulo 5) to evaluate on; --all evaluates \
+             on every scene"
         );
     }
     let k = model.info.classes.len();

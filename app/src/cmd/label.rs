@@ -120,14 +120,13 @@ fn workspace_crop(path: &Path, image: &Path, size: [u32; 2]) -> Result<Option<Cr
         let side = |field: &str| camera.get(field).and_then(Value::as_u64);
         let said = [side("width"), side("height")];
         if said != size.map(|s| Some(u64::from(s))) {
+            let [w, h] = said.map(|v| v.map_or_else(|| "absent".to_owned(), |v| v.to_string()));
             bail!(
-                "{}: field `camera.width`/`camera.height`: {}x{} pixels, the size of {}, expected; found {:?}x{:?}",
+                "{}: field `camera.width`/`camera.height`: {}x{} pixels, the size of {}, expected; found {w}x{h}",
                 path.display(),
                 size[0],
                 size[1],
-                image.display(),
-                said[0],
-                said[1]
+                image.display()
             );
         }
     }

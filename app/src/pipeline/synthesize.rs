@@ -74,7 +74,7 @@ pub fn demonstrate(
 /// from the rope the carry before it left, as a teleoperator records a whole knot split
 /// into steps. The chain ends at the first step that is not kept; the attempts of the
 /// steps tried come back in order. A rope whose chain an earlier run performed comes
-/// back as the [`Attempt::Present`] demos it kept.
+/// back as the [`Attempt::Present`] demos it kept; a chain cut short is not continued.
 ///
 /// # Errors
 /// As [`demonstrate`].
@@ -86,12 +86,25 @@ pub fn demonstrate_chain(
     table: &Table,
 ) -> Result<Vec<(RopeStep, Attempt)>> {
     let id = |step: RopeStep| format!("rope-step{}-chain{seed}", step.number());
-    // A chain an earlier run performed is not performed again: what it kept stands.
+    // A chain an earlier run performed is not performed again: what it kept stands, and
+    // a step it left unfinished, never judged, goes (its rope cannot be laid out again).
     let present: Vec<(RopeStep, Attempt)> = RopeStep::ALL
         .into_iter()
         .filter_map(|step| library.finished(&id(step)).map(|path| (step, Attempt::Present(path))))
         .collect();
     if !present.is_empty() {
+        for step in RopeStep::ALL {
+            let info = DemoInfo {
+                id: id(step),
+                task: ROPE_TASK.into(),
+                step: step.number().to_string(),
+                created_unix_ns: 0,
+                source: Source::Scripted,
+                notes: String::new(),
+                origin: None,
+            };
+            library.discard_unfinished_scripted(&info)?;
+        }
         return Ok(present);
     }
     sim.reset()?;

@@ -90,8 +90,9 @@ impl Viz {
     /// its name.
     ///
     /// # Errors
-    /// A recording that could not be written whole or renamed into place (it is removed
-    /// then, and an earlier recording of that name stays as it was).
+    /// A recording whose writer stopped (Rerun's file sink reports a failed write when
+    /// flushed, and only logs one at its close) or that cannot be renamed into place (it
+    /// is removed then, and an earlier recording of that name stays as it was).
     pub fn finish(&mut self) -> Result<()> {
         let flushed = self.rec.take().map(|rec| rec.flush_blocking());
         let Some((partial, path)) = self.saving.take() else { return Ok(()) };

@@ -24,19 +24,16 @@ pub const MIN_SIZE: (u16, u16) = (80, 24);
 pub fn render(app: &App, pr2: &Pr2, frame: &mut Frame) {
     let area = frame.area();
     if area.width < MIN_SIZE.0 || area.height < MIN_SIZE.1 {
-        // A question open behind the message is asked here, since its box cannot be drawn.
-        let asked = match app.modal {
-            Some(Modal::Quit) => " Unsaved recording. Quit and discard it? y yes, n no",
-            Some(_) => " A dialog is open behind this: enlarge the terminal to see it.",
-            None => "",
+        // A question open behind the message is asked here, since its box cannot be
+        // drawn; while it is open, keys answer it.
+        let then = match app.modal {
+            Some(Modal::Quit) => "Unsaved recording. Quit and discard it? y yes, n no".to_owned(),
+            Some(_) => "A dialog is open behind this: enlarge the terminal to see it.".to_owned(),
+            None => format!("Enlarge it, or press {} to quit.", app.keys.key_of(Scope::Global, Action::Quit)),
         };
         let text = format!(
-            "The terminal is {}x{}: lfd record needs at least {}x{}. Enlarge it, or press {} to quit.{asked}",
-            area.width,
-            area.height,
-            MIN_SIZE.0,
-            MIN_SIZE.1,
-            app.keys.key_of(Scope::Global, Action::Quit)
+            "The terminal is {}x{}: lfd record needs at least {}x{}. {then}",
+            area.width, area.height, MIN_SIZE.0, MIN_SIZE.1
         );
         frame.render_widget(Paragraph::new(text).wrap(Wrap { trim: true }), area);
         return;

@@ -188,7 +188,7 @@ impl<S: Simulator> Worker<S> {
             Request::Gripper(arm) => self.gripper(arm),
             Request::Home(arm) => {
                 self.idle_only("move home")?;
-                let joints = self.sim.pr2().home_configuration(arm, self.sim.torso_m())?;
+                let joints = self.sim.pr2().home_near(arm, self.sim.torso_m(), &self.sim.arm_joints(arm)?)?;
                 self.sim.command_arm(arm, &joints)?;
                 self.goal = Some(Goal { arm, joints, pose: None, jog: None, started: None, since: Instant::now() });
                 Ok(())
