@@ -6,10 +6,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 /// `run` applied to every piece of `work` by at most `workers` threads at once, each
 /// taking the next piece when it is done with one; the results in the order of `work`,
 /// one for each piece.
-pub fn in_turn<T: Sync, R: Send>(workers: usize, work: &[T], run: impl Fn(&T) -> R + Sync) -> Vec<R> {
+pub fn in_turn<T: Sync, R: Send>(workers: u64, work: &[T], run: impl Fn(&T) -> R + Sync) -> Vec<R> {
     let next = AtomicUsize::new(0);
+    let workers = usize::try_from(workers).unwrap_or(usize::MAX).clamp(1, work.len().max(1));
     let mut done: Vec<(usize, R)> = std::thread::scope(|scope| {
-        let threads: Vec<_> = (0..workers.clamp(1, work.len().max(1)))
+        let threads: Vec<_> = (0..workers)
             .map(|_| {
                 scope.spawn(|| {
                     let mut mine = Vec::new();

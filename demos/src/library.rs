@@ -90,7 +90,11 @@ impl Library {
     /// Where the demo `info` lives.
     #[must_use]
     pub fn path_for(&self, info: &DemoInfo) -> PathBuf {
-        self.root.join(&info.task).join(&info.step).join(format!("{}.mcap", info.id))
+        self.demo_path(&info.task, &info.step, &info.id)
+    }
+
+    fn demo_path(&self, task: &str, step: &str, id: &str) -> PathBuf {
+        self.root.join(task).join(step).join(format!("{id}.mcap"))
     }
 
     /// Starts recording a demo into the library.
@@ -112,24 +116,26 @@ impl Library {
         self.demo_files().into_iter().find(|p| file_id(p).as_deref() == Some(id))
     }
 
-    /// Removes what a scripted recording of `info` cut short left where `info` would be
-    /// recorded (its `<id>.mcap.partial`, its writer gone), so that it can be performed
-    /// again: a scripted demo whose outcome was never judged is not one to recover. A
-    /// recording of another source is left for [`Library::recover_all`], and so is one
-    /// whose metadata is of another format or unreadable; one that kept no metadata at
-    /// all holds nothing to recover and goes too. Returns whether a file was removed.
+    /// Removes what a scripted recording of demo `id` of `task` and `step` cut short left
+    /// where it would be recorded (its `<id>.mcap.partial`, its writer gone), so that it
+    /// can be performed again: a scripted demo whose outcome was never judged is not one
+    /// to recover. A recording of another source is left for [`Library::recover_all`],
+    /// and so is one whose metadata is of another format or unreadable; one that kept no
+    /// metadata at all holds nothing to recover and goes too. Returns whether a file was
+    /// removed.
     ///
     /// # Errors
     /// [`DemoError::Busy`] while its writer is alive; [`DemoError::Io`].
-    pub fn discard_unfinished_scripted(&self, info: &DemoInfo) -> Result<bool, DemoError> {
-        let partial = crate::write::partial_path(&self.path_for(info));
-        let file = match File::options().read(true).write(true).open(&partial) {
+    pub fn discard_unfinished_scripted(&self, task: &str, step: &str, id: &str) -> Result<bool, DemoError> {
+        let partial = crate::write::partial_path(&self.demo_path(task, step, id));
+        let mut file = match File::options().read(true).write(true).open(&partial) {
             Ok(file) => file,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(false),
             Err(e) => return Err(DemoError::Io { path: partial, action: "opening the recording", source: e }),
         };
         crate::write::lock_recording(&file, &partial)?;
-        let bytes = std::fs::read(&partial).map_err(DemoError::io(&partial, "reading the recording"))?;
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut file, &mut bytes).map_err(DemoError::io(&partial, "reading the recording"))?;
         let discard = scripted_or_nothing(&bytes);
         if discard {
             // Removed under its lock, so that no `recover` takes it up meanwhile.

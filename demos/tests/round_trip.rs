@@ -417,13 +417,19 @@ fn an_unfinished_scripted_recording_is_discarded_to_be_performed_again_and_no_ot
     let mut live = library.record(scripted.info.clone(), scripted.scene.clone(), &common::specs(&scripted)).unwrap();
     live.flush().unwrap();
     // Not from under a live writer.
-    assert!(matches!(library.discard_unfinished_scripted(&scripted.info), Err(DemoError::Busy { .. })));
+    assert!(matches!(
+        library.discard_unfinished_scripted(&scripted.info.task, &scripted.info.step, &scripted.info.id),
+        Err(DemoError::Busy { .. })
+    ));
     drop(live);
     let partial = library.partial_files();
     assert_eq!(partial.len(), 1);
-    assert!(library.discard_unfinished_scripted(&scripted.info).unwrap());
+    assert!(library.discard_unfinished_scripted(&scripted.info.task, &scripted.info.step, &scripted.info.id).unwrap());
     assert!(library.partial_files().is_empty());
-    assert!(!library.discard_unfinished_scripted(&scripted.info).unwrap(), "nothing left to discard");
+    assert!(
+        !library.discard_unfinished_scripted(&scripted.info.task, &scripted.info.step, &scripted.info.id).unwrap(),
+        "nothing left to discard"
+    );
     // It records anew at once.
     let again = library.record(scripted.info.clone(), scripted.scene.clone(), &common::specs(&scripted)).unwrap();
     assert_eq!(library.finished("demo-11"), None);
@@ -431,6 +437,6 @@ fn an_unfinished_scripted_recording_is_discarded_to_be_performed_again_and_no_ot
     assert_eq!(library.finished("demo-11"), Some(path));
     // A teleoperated recording cut short is kept for `recover`.
     drop(library.record(teleop.info.clone(), teleop.scene.clone(), &common::specs(&teleop)).unwrap());
-    assert!(!library.discard_unfinished_scripted(&teleop.info).unwrap());
+    assert!(!library.discard_unfinished_scripted(&teleop.info.task, &teleop.info.step, &teleop.info.id).unwrap());
     assert_eq!(library.partial_files().len(), 1);
 }

@@ -342,8 +342,7 @@ fn in_jobs(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
             work.extend(slices.iter().map(|&(first, count)| (n, prior, first, count)));
         }
     }
-    let workers = usize::try_from(args.jobs).unwrap_or(usize::MAX);
-    let done = pool::in_turn(workers, &work, |&piece| job(&exe, &library, args.config.as_deref(), piece));
+    let done = pool::in_turn(args.jobs, &work, |&piece| job(&exe, &library, args.config.as_deref(), piece));
     let mut rows: Vec<Row> = Vec::new();
     let mut library_demos = 0;
     for result in done {

@@ -72,7 +72,7 @@ pub fn run(library: &Library, args: &Args) -> Result<Vec<(RopeStep, usize)>> {
     };
     // Each step (or the chain) has seeds of its own: all of them must be seeds.
     let runs = if args.chain { 1 } else { steps.len() as u64 };
-    let scenes = (args.count as u64).checked_mul(args.tries as u64).and_then(|n| n.max(1).checked_mul(runs));
+    let scenes = scenes_tried(args).checked_mul(runs);
     seeds(args.seed, scenes, &format!("{} × {} scenes per step (--count × --tries)", args.count, args.tries))?;
     let kept = if args.jobs > 1 && steps.len() > 1 && !args.chain {
         in_jobs(library, args, &steps)?
@@ -134,9 +134,10 @@ fn one_step_at_a_time(
     Ok(kept_per_step)
 }
 
-/// How many scenes a step tries at most (with `--chain`, how many ropes are tried).
+/// How many scenes a step tries at most (with `--chain`, how many ropes are tried); as
+/// many as there are seeds when `--count × --tries` is more.
 fn scenes_tried(args: &Args) -> u64 {
-    (args.count * args.tries).max(1) as u64
+    (args.count as u64).saturating_mul(args.tries as u64).max(1)
 }
 
 /// The first seed of the `k`-th step demonstrated: seeds of different steps do not
@@ -152,8 +153,8 @@ fn in_jobs(library: &Library, args: &Args, steps: &[RopeStep]) -> Result<Vec<(Ro
     let exe = std::env::current_exe().context("finding this program to start the jobs")?;
     let bars = MultiProgress::new();
     let work: Vec<(u64, RopeStep)> = steps.iter().enumerate().map(|(k, &step)| (first_seed(args, k), step)).collect();
-    let workers = usize::try_from(args.jobs).unwrap_or(usize::MAX);
-    let done = pool::in_turn(workers, &work, |&(first, step)| step_job(&exe, library.root(), args, first, step, &bars));
+    let done =
+        pool::in_turn(args.jobs, &work, |&(first, step)| step_job(&exe, library.root(), args, first, step, &bars));
     let mut kept = Vec::new();
     for result in done {
         let (step, n, summary) = result?;
@@ -228,16 +229,12 @@ fn chains(
         let attempts = demonstrate_chain(sim, library, model, seed, &config.table)?;
         let mut line = format!("rope {seed}:");
         for (step, attempt) in &attempts {
-            if let (Attempt::Kept(..) | Attempt::Present(_), Some((_, n))) =
-                (attempt, kept.iter_mut().find(|(s, _)| s == step))
-            {
+            if let (true, Some((_, n))) = (attempt.is_kept(), kept.iter_mut().find(|(s, _)| s == step)) {
                 *n += 1;
             }
             write!(line, " step {} {};", step.number(), describe(attempt))?;
         }
-        if attempts.len() == RopeStep::ALL.len()
-            && matches!(attempts.last(), Some((_, Attempt::Kept(..) | Attempt::Present(_))))
-        {
+        if attempts.len() == RopeStep::ALL.len() && attempts.last().is_some_and(|(_, a)| a.is_kept()) {
             knotted += 1;
             bar.inc(1);
         }

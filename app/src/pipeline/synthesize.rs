@@ -40,6 +40,14 @@ pub enum Attempt {
     Skipped(String),
 }
 
+impl Attempt {
+    /// Whether the scene's demo is in the library: kept now or by an earlier run.
+    #[must_use]
+    pub fn is_kept(&self) -> bool {
+        matches!(self, Attempt::Kept(..) | Attempt::Present(_))
+    }
+}
+
 /// Generates the scene of `step` from `seed`, performs its scripted carry while
 /// recording, and keeps the demo in `library` when the outcome is right. A demo of that
 /// scene kept by an earlier run is [`Attempt::Present`], so that a synthesis cut short
@@ -94,16 +102,7 @@ pub fn demonstrate_chain(
         .collect();
     if !present.is_empty() {
         for step in RopeStep::ALL {
-            let info = DemoInfo {
-                id: id(step),
-                task: ROPE_TASK.into(),
-                step: step.number().to_string(),
-                created_unix_ns: 0,
-                source: Source::Scripted,
-                notes: String::new(),
-                origin: None,
-            };
-            library.discard_unfinished_scripted(&info)?;
+            library.discard_unfinished_scripted(ROPE_TASK, &step.number().to_string(), &id(step))?;
         }
         return Ok(present);
     }
@@ -129,7 +128,7 @@ pub fn demonstrate_chain(
             }
         };
         let attempt = demonstrate_here(sim, library, model, step, &frame, table, &origin)?;
-        let kept = matches!(attempt, Attempt::Kept(..));
+        let kept = attempt.is_kept();
         attempts.push((step, attempt));
         if !kept {
             break;
@@ -188,7 +187,7 @@ fn demonstrate_here(
         origin: origin.origin.clone(),
     };
     // What a run cut short left of this very recording is performed again.
-    library.discard_unfinished_scripted(&info)?;
+    library.discard_unfinished_scripted(&info.task, &info.step, &info.id)?;
     let writer = library.record(info, demo_scene(frame, &labelled), &arm_specs(sim.pr2()))?;
     let mut recorded = Observed::new(sim, SAMPLE_HZ, Recorder::new(writer));
     let performed = perform(&mut recorded, &carry, table, &heights, &line_params)
