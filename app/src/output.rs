@@ -5,9 +5,9 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+use nalgebra::Matrix4;
 
 use crate::cli_error::UsageError;
-use nalgebra::Matrix4;
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same directory, synced,
 /// then renamed over `path`. On error the temporary file is removed and `path` is left

@@ -243,7 +243,6 @@ pub(crate) fn scene_messages(scene: &Scene, unix_ns: u64) -> Vec<(&'static str, 
     ]
 }
 
-/// Bytes per point: x y z (f32), r g b (u8), u v (u16), then K probabilities (f32).
 /// The largest record (or decompressed chunk) a reader accepts, bytes: far above any
 /// demo's, and a damaged length field cannot make the reader allocate more.
 pub(crate) const RECORD_LIMIT: usize = 1 << 29;
@@ -255,6 +254,7 @@ pub(crate) fn scene_bytes(pixels: usize, points: usize, classes: usize) -> usize
     pixels.saturating_mul(3 + 4).saturating_add(points.saturating_mul(stride))
 }
 
+/// Bytes per point: x y z (f32), r g b (u8), u v (u16), then K probabilities (f32).
 fn cloud_layout(classes: usize) -> (u32, Vec<PackedElementField>) {
     let field = |name: String, offset: u32, ty: NumericType| PackedElementField { name, offset, r#type: ty as i32 };
     let mut fields = vec![

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::error::DemoError;
-use crate::format::{self, METADATA_NAME};
+use crate::format::{self, METADATA_NAME, RECORD_LIMIT};
 use crate::model::{ArmSample, ArmTrajectory, Demo, DemoInfo, FORMAT_VERSION, Mark, Scene};
 use crate::write::{ArmSpec, DemoWriter};
 
@@ -38,8 +38,6 @@ const SCENE_SCHEMAS: [(&str, &str); 5] = [
     (format::DEPTH, "foxglove.RawImage"),
     (format::CLOUD, "foxglove.PointCloud"),
 ];
-
-use crate::format::RECORD_LIMIT;
 
 /// Reads the records of `bytes` in order; `lenient` accepts a file without an end (a
 /// recording cut short). Chunks are checked against their CRC before any of their records
