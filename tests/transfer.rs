@@ -135,9 +135,11 @@ fn synthesized_demos_transfer_to_a_new_scene_and_the_recording_verifies() {
     let report: Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
     assert!(report["ranking"][0]["appearance"].is_null(), "{report}");
 
-    // The benchmark reports each scene, and two jobs at once report what one does.
+    // The benchmark reports each scene, and two jobs at once report what one does; with
+    // `--ranks 2` the second-ranked demo of each scene is performed alone too.
     let bench = |jobs: &str| {
-        let args = ["bench", "transfer", "--library", lib, "--step", "2", "--scenes", "2", "--prior", "with"];
+        let args =
+            ["bench", "transfer", "--library", lib, "--step", "2", "--scenes", "2", "--prior", "with", "--ranks", "2"];
         let o = lfd(&[&args[..], &["--jobs", jobs, "--json"]].concat());
         assert!(o.status.success(), "{}", text(&o));
         let mut bench: Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
@@ -156,6 +158,15 @@ fn synthesized_demos_transfer_to_a_new_scene_and_the_recording_verifies() {
     assert!(transfers.iter().all(|t| t["chosen"].as_str().is_some_and(|id| id.starts_with("rope-step2-"))), "{alone}");
     let right = transfers.iter().filter(|t| t["success"] == true).count() as u64;
     assert_eq!(row["success"].as_u64(), Some(right), "{alone}");
+    for t in transfers {
+        let ranks = t["ranks"].as_array().expect("the demos performed alone");
+        assert_eq!(ranks.iter().map(|r| r["rank"].as_u64()).collect::<Vec<_>>(), [Some(1), Some(2)], "{t}");
+        assert_eq!((&ranks[0]["demo"], &ranks[0]["success"]), (&t["chosen"], &t["success"]), "{t}");
+        assert_ne!(ranks[1]["demo"], t["chosen"], "{t}");
+        assert!(ranks[1]["pattern"].is_string(), "the second demo was performed: {t}");
+    }
+    let by_second = transfers.iter().filter(|t| t["success"] == true || t["ranks"][1]["success"] == true).count();
+    assert_eq!(row["best_of"], serde_json::json!([right, by_second]), "{alone}");
     assert_eq!(alone["paired"], serde_json::json!([]), "one side run, nothing to compare: {alone}");
     assert_eq!(bench("2"), alone);
     // A bad settings file is refused once, before any job starts.

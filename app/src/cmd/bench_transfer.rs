@@ -15,9 +15,9 @@ use lfd_robot::sim::pybullet::PyBullet;
 use super::demos::library_root;
 use super::synthesize::ROPE_MODEL;
 use crate::pipeline::chain::tie;
-use crate::pipeline::config::TransferConfig;
+use crate::pipeline::config::{ExecutionConfig, TransferConfig};
 use crate::pipeline::execute::is_refusal;
-use crate::pipeline::transfer::{TestScene, transfer};
+use crate::pipeline::transfer::{Report, TestScene, prepare, rank, transfer, transfer_seen_from};
 use crate::pipeline::viz::{Sink, Viz};
 use crate::pool;
 use crate::rates::{mcnemar_exact, median, percent, wilson_95};
@@ -48,6 +48,11 @@ pub struct TransferArgs {
     /// the scenes; the report is the one a single simulator gives.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
     pub jobs: u64,
+    /// Also perform each of the demos ranked 1 to K alone, each on the scene laid out
+    /// anew, and report how many scenes the best of the top k would have got right
+    /// (k = 1..K): what a better ranking could gain over this one.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=10))]
+    pub ranks: u64,
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
@@ -123,7 +128,14 @@ struct Row {
     /// The Wilson score interval of the success rate at 95 % (none without scenes).
     success_interval_95: Option<[f64; 2]>,
     refused: u64,
+    /// Transfers that left an overhand knot (knot determinant 3), whatever the crossings
+    /// around it: the knot check alone, without the step's crossing configuration.
+    knotted: u64,
     selection_median_s: Option<f64>,
+    /// With `--ranks K`: for k = 1..K, the scenes one of the demos ranked 1 to k got
+    /// right when performed alone.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    best_of: Vec<u64>,
     /// Each scene's transfer, in seed order.
     transfers: Vec<Scene>,
 }
@@ -135,10 +147,31 @@ struct Scene {
     seed: u64,
     chosen: Option<String>,
     pattern: Option<String>,
+    /// The rope's knot determinant after the transfer (1 unknotted, 3 an overhand knot).
+    knot_determinant: Option<u64>,
     success: bool,
     empty_grasps: usize,
     selection_s: Option<f64>,
     refused: Option<String>,
+    /// With `--ranks K`: the demos ranked 1 to K, each performed alone.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    ranks: Vec<RankTry>,
+}
+
+/// One of the best-ranked demos performed alone on a test scene.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+struct RankTry {
+    /// Its place in the ranking, from 1.
+    rank: usize,
+    demo: String,
+    /// The ranking's costs: `bending(f) + bending(g)`, and the appearance mismatch.
+    bending: f64,
+    appearance: Option<f64>,
+    /// How the rope ended, and its knot determinant; none when the warped trajectory
+    /// was refused.
+    pattern: Option<String>,
+    knot_determinant: Option<u64>,
+    success: bool,
 }
 
 /// What `lfd bench transfer --json` prints.
@@ -201,6 +234,10 @@ impl Row {
         let mut selection: Vec<f64> = transfers.iter().filter_map(|t| t.selection_s).collect();
         selection.sort_by(f64::total_cmp);
         let success = transfers.iter().filter(|t| t.success).count() as u64;
+        let ranks = transfers.iter().map(|t| t.ranks.len()).max().unwrap_or(0);
+        let best_of = (1..=ranks)
+            .map(|k| transfers.iter().filter(|t| t.ranks.iter().take(k).any(|r| r.success)).count() as u64)
+            .collect();
         Row {
             step,
             prior,
@@ -208,7 +245,9 @@ impl Row {
             success,
             success_interval_95: wilson_95(success, transfers.len() as u64),
             refused: transfers.iter().filter(|t| t.refused.is_some()).count() as u64,
+            knotted: transfers.iter().filter(|t| t.knot_determinant == Some(3)).count() as u64,
             selection_median_s: median(&selection),
+            best_of,
             transfers,
         }
     }
@@ -270,6 +309,13 @@ pub fn run(args: &TransferArgs) -> Result<()> {
             if r.success < r.scenes {
                 println!("      failures: {}", r.failures());
             }
+            if r.knotted > 0 {
+                println!("      an overhand knot (knot determinant 3) in {}/{}", r.knotted, r.scenes);
+            }
+            if !r.best_of.is_empty() {
+                let counts: Vec<String> = r.best_of.iter().map(u64::to_string).collect();
+                println!("      right with one of the top k demos performed alone (k = 1..): {}", counts.join(", "));
+            }
         }
         for p in &bench.paired {
             println!(
@@ -282,6 +328,89 @@ pub fn run(args: &TransferArgs) -> Result<()> {
     Ok(())
 }
 
+/// A side of the benchmark, as errors name it.
+fn side(prior: bool) -> &'static str {
+    if prior { "with the prior" } else { "without the prior" }
+}
+
+impl Scene {
+    /// A transfer that was performed.
+    fn of(seed: u64, report: &Report) -> Self {
+        Scene {
+            seed,
+            chosen: Some(report.chosen.clone()),
+            pattern: Some(report.outcome.pattern.clone()),
+            knot_determinant: Some(report.outcome.knot_determinant),
+            success: report.outcome.success,
+            empty_grasps: report.empty_grasps,
+            selection_s: Some(report.selection_seconds),
+            refused: None,
+            ranks: Vec::new(),
+        }
+    }
+
+    /// A transfer refused for `why`, nothing executed.
+    fn refused(seed: u64, why: String) -> Self {
+        Scene {
+            seed,
+            chosen: None,
+            pattern: None,
+            knot_determinant: None,
+            success: false,
+            empty_grasps: 0,
+            selection_s: None,
+            refused: Some(why),
+            ranks: Vec::new(),
+        }
+    }
+}
+
+/// The demos ranked 1 to `k` for `scene`, each performed alone on the scene laid out
+/// anew. `transferred` is the scene's transfer (none when refused): the demo it chose is
+/// not performed again, and those ranked above it were refused.
+fn ranks(
+    sim: &mut PyBullet,
+    scene: &TestScene,
+    (library, model, config): (&Library, &PatchNet, &TransferConfig),
+    no_prior: bool,
+    k: u64,
+    transferred: Option<&Report>,
+    viz: &Viz,
+) -> Result<Vec<RankTry>> {
+    let alone =
+        TransferConfig { execution: ExecutionConfig { candidates: 1, ..config.execution.clone() }, ..config.clone() };
+    let ranking = match transferred {
+        Some(report) => report.ranking.clone(),
+        None => rank(&prepare(sim, scene, model)?, library, config, no_prior, &|_| {})?.ranking,
+    };
+    let chosen_at = transferred.and_then(|r| ranking.iter().position(|d| d.id == r.chosen));
+    let mut tried = Vec::new();
+    for (at, ranked) in ranking.iter().enumerate().take(usize::try_from(k)?) {
+        let ended = match (transferred, chosen_at) {
+            (Some(_), Some(chosen)) if at < chosen => None,
+            (Some(report), Some(chosen)) if at == chosen => Some(report.outcome.clone()),
+            _ => {
+                let seen = prepare(sim, scene, model)?;
+                match transfer_seen_from(sim, &seen, library, &alone, no_prior, at, viz) {
+                    Ok(report) => Some(report.outcome),
+                    Err(e) if is_refusal(&e) => None,
+                    Err(e) => return Err(e.context(format!("performing the demo ranked {}", at + 1))),
+                }
+            }
+        };
+        tried.push(RankTry {
+            rank: at + 1,
+            demo: ranked.id.clone(),
+            bending: ranked.bending,
+            appearance: ranked.appearance,
+            pattern: ended.as_ref().map(|o| o.pattern.clone()),
+            knot_determinant: ended.as_ref().map(|o| o.knot_determinant),
+            success: ended.is_some_and(|o| o.success),
+        });
+    }
+    Ok(tried)
+}
+
 /// Every transfer in this process, one simulator.
 fn here(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
     let (library, model, config, viz, mut sim) = setup(args.library.as_deref(), args.config.as_deref())?;
@@ -292,34 +421,21 @@ fn here(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
             let mut transfers = Vec::new();
             for seed in args.seed..args.seed + args.scenes {
                 let scene = TestScene::Generate { step, seed };
-                transfers.push(match transfer(&mut sim, &scene, &library, &model, &config, !prior, &viz) {
-                    Ok(report) => Scene {
-                        seed,
-                        chosen: Some(report.chosen),
-                        pattern: Some(report.outcome.pattern),
-                        success: report.outcome.success,
-                        empty_grasps: report.empty_grasps,
-                        selection_s: Some(report.selection_seconds),
-                        refused: None,
-                    },
+                let (mut ended, report) = match transfer(&mut sim, &scene, &library, &model, &config, !prior, &viz) {
+                    Ok(report) => (Scene::of(seed, &report), Some(report)),
                     Err(e) if is_refusal(&e) => {
                         let why = format!("{e:#}");
                         eprintln!("step {n} seed {seed}{}: {why}", if prior { "" } else { " (no prior)" });
-                        Scene {
-                            seed,
-                            chosen: None,
-                            pattern: None,
-                            success: false,
-                            empty_grasps: 0,
-                            selection_s: None,
-                            refused: Some(why),
-                        }
+                        (Scene::refused(seed, why), None)
                     }
-                    Err(e) => {
-                        let side = if prior { "with the prior" } else { "without the prior" };
-                        return Err(e.context(format!("step {n} seed {seed}, {side}")));
-                    }
-                });
+                    Err(e) => return Err(e.context(format!("step {n} seed {seed}, {}", side(prior)))),
+                };
+                if args.ranks > 1 {
+                    let tried =
+                        ranks(&mut sim, &scene, (&library, &model, &config), !prior, args.ranks, report.as_ref(), &viz);
+                    ended.ranks = tried.with_context(|| format!("step {n} seed {seed}, {}", side(prior)))?;
+                }
+                transfers.push(ended);
             }
             rows.push(Row::of(n, prior, transfers));
         }
@@ -342,7 +458,7 @@ fn in_jobs(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
             work.extend(slices.iter().map(|&(first, count)| (n, prior, first, count)));
         }
     }
-    let done = pool::in_turn(args.jobs, &work, |&piece| job(&exe, &library, args.config.as_deref(), piece));
+    let done = pool::in_turn(args.jobs, &work, |&piece| job(&exe, &library, args, piece));
     let mut rows: Vec<Row> = Vec::new();
     let mut library_demos = 0;
     for result in done {
@@ -364,17 +480,17 @@ fn in_jobs(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
 fn job(
     exe: &Path,
     library: &Path,
-    config: Option<&Path>,
+    args: &TransferArgs,
     (n, prior, first, count): (u32, bool, u64, u64),
 ) -> Result<Bench> {
     let name = format!("the job of step {n}, seeds {first}..{}, {} the prior", first + count, Priors::name(prior));
     let mut job = std::process::Command::new(exe);
     job.args(["bench", "transfer", "--json", "--jobs", "1", "--step", &n.to_string()])
         .args(["--scenes", &count.to_string(), "--seed", &first.to_string()])
-        .args(["--prior", Priors::name(prior)])
+        .args(["--prior", Priors::name(prior), "--ranks", &args.ranks.to_string()])
         .arg("--library")
         .arg(library);
-    if let Some(config) = config {
+    if let Some(config) = &args.config {
         job.arg("--config").arg(config);
     }
     let o = job
@@ -458,41 +574,65 @@ mod tests {
             seed,
             chosen: Some("d".into()),
             pattern: Some(pattern.into()),
+            knot_determinant: Some(1),
             success,
             empty_grasps,
             selection_s,
             refused: None,
+            ranks: Vec::new(),
         }
     }
 
     #[test]
     fn failures_are_tallied_by_how_the_rope_ended_most_frequent_first() {
-        let refused = Scene {
-            seed: 5,
-            chosen: None,
-            pattern: None,
-            success: false,
-            empty_grasps: 0,
-            selection_s: None,
-            refused: Some("x".into()),
-        };
-        let transfers = vec![
+        let refused = Scene::refused(5, "x".into());
+        let mut transfers = vec![
             ended(1, "OUOUOU", true, 0),
             ended(2, "OUUO", false, 1),
             ended(3, "", false, 0),
             ended(4, "OUUO", false, 0),
             refused,
         ];
+        // The knot, and one with crossings beyond it.
+        transfers[0].knot_determinant = Some(3);
+        transfers[2] = Scene { knot_determinant: Some(3), ..ended(3, "OUUUOOOUUO", false, 0) };
         let row = Row::of(3, true, transfers);
-        assert_eq!((row.scenes, row.success, row.refused), (5, 1, 1));
+        assert_eq!((row.scenes, row.success, row.refused, row.knotted), (5, 1, 1, 2));
         // The median of the four selections made: 0.1, 0.2, 0.3 and 0.4 s.
         assert!(row.selection_median_s.is_some_and(|s| (s - 0.25).abs() < 1e-12), "{:?}", row.selection_median_s);
-        assert_eq!(row.failures(), "`OUUO` x2, no crossing x1, 1 refused, 1 with a close on nothing");
+        assert_eq!(row.failures(), "`OUUO` x2, `OUUUOOOUUO` x1, 1 refused, 1 with a close on nothing");
         // 1 of 5: p = 0.2, the Wilson interval 0.036-0.624.
         let [lo, hi] = row.success_interval_95.unwrap();
         assert!((lo - 0.0362).abs() < 1e-4 && (hi - 0.6245).abs() < 1e-4, "{lo} {hi}");
         assert!(Row::of(1, false, Vec::new()).success_interval_95.is_none());
         assert_eq!(Row::of(1, false, Vec::new()).failures(), "");
+    }
+
+    #[test]
+    fn the_best_of_the_top_k_counts_a_scene_once_one_of_its_first_k_demos_came_out_right() {
+        let tried = |rights: &[bool]| {
+            rights
+                .iter()
+                .enumerate()
+                .map(|(i, &success)| RankTry {
+                    rank: i + 1,
+                    demo: format!("d{i}"),
+                    bending: 0.1,
+                    appearance: None,
+                    pattern: Some(String::new()),
+                    knot_determinant: Some(1),
+                    success,
+                })
+                .collect()
+        };
+        let mut transfers = vec![ended(1, "", true, 0), ended(2, "", false, 0), ended(3, "", false, 0)];
+        transfers[0].ranks = tried(&[true, false, true]);
+        transfers[1].ranks = tried(&[false, false, true]);
+        // A scene whose ranking held two demos only.
+        transfers[2].ranks = tried(&[false, true]);
+        let row = Row::of(3, true, transfers);
+        assert_eq!(row.best_of, vec![1, 2, 3]);
+        assert!(Row::of(3, true, vec![ended(1, "", true, 0)]).best_of.is_empty());
     }
 
     #[test]

@@ -195,6 +195,23 @@ pub fn see(sim: &mut impl Simulator, step: RopeStep, model: &PatchNet) -> Result
     Ok(Seen { step, labelled })
 }
 
+/// Reads the step's demos from `library` and ranks them for the scene.
+/// `progress` hears of each stage and of each demo's fit as it ends.
+///
+/// # Errors
+/// No candidate demos, demos of another task, and registration errors.
+pub fn rank(
+    seen: &Seen,
+    library: &Library,
+    config: &TransferConfig,
+    no_prior: bool,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<Selection> {
+    let demos = candidates(library, ROPE_TASK, Some(&seen.step.number().to_string()))?;
+    progress(Progress::Stage(format!("registering {} demos of step {}", demos.len(), seen.step.number())));
+    select(&seen.labelled, seen.step, demos, config, no_prior, progress)
+}
+
 /// Reads the step's demos from `library`, ranks them for the scene and plans the
 /// best-ranked one the robot can follow (trying up to `execution.candidates`).
 /// `progress` hears of each stage and of each demo's fit as it ends.
@@ -210,14 +227,32 @@ pub fn choose(
     no_prior: bool,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<Chosen> {
+    choose_from(sim, seen, library, config, no_prior, 0, progress)
+}
+
+/// As [`choose`], passing over the `first` best-ranked demos: the candidates tried are
+/// those ranked `first + 1` to `first + execution.candidates`.
+///
+/// # Errors
+/// As [`choose`]; [`Refused`] too when the ranking holds no more than `first` demos.
+pub fn choose_from(
+    sim: &impl Simulator,
+    seen: &Seen,
+    library: &Library,
+    config: &TransferConfig,
+    no_prior: bool,
+    first: usize,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<Chosen> {
     let selecting = Instant::now();
-    let demos = candidates(library, ROPE_TASK, Some(&seen.step.number().to_string()))?;
-    progress(Progress::Stage(format!("registering {} demos of step {}", demos.len(), seen.step.number())));
-    let selection = select(&seen.labelled, seen.step, demos, config, no_prior, progress)?;
+    let selection = rank(seen, library, config, no_prior, progress)?;
     let selection_seconds = selecting.elapsed().as_secs_f64();
     progress(Progress::Stage(format!("ranked {} demos in {selection_seconds:.2} s", selection.ranking.len())));
     let mut refused = Vec::new();
-    for (rank, demo) in selection.demos.iter().enumerate().take(config.execution.candidates) {
+    if first >= selection.demos.len() {
+        refused.push(format!("the ranking holds {} demos, none ranked {}", selection.demos.len(), first + 1));
+    }
+    for (rank, demo) in selection.demos.iter().enumerate().skip(first).take(config.execution.candidates) {
         progress(Progress::Stage(format!("planning demo `{}`", demo.info.id)));
         let registration = selection.warp(rank, &config.warp)?;
         match plan(sim, demo, &registration.forward, Table::default().top_z_m, &config.execution) {
@@ -268,9 +303,25 @@ pub fn transfer_seen(
     no_prior: bool,
     viz: &Viz,
 ) -> Result<Report> {
+    transfer_seen_from(sim, seen, library, config, no_prior, 0, viz)
+}
+
+/// As [`transfer_seen`], passing over the `first` best-ranked demos (see [`choose_from`]).
+///
+/// # Errors
+/// As [`transfer`].
+pub fn transfer_seen_from(
+    sim: &mut impl Simulator,
+    seen: &Seen,
+    library: &Library,
+    config: &TransferConfig,
+    no_prior: bool,
+    first: usize,
+    viz: &Viz,
+) -> Result<Report> {
     let start = Instant::now();
     viz.scene(&seen.labelled);
-    let chosen = choose(sim, seen, library, config, no_prior, &|_| {})?;
+    let chosen = choose_from(sim, seen, library, config, no_prior, first, &|_| {})?;
     viz.ranking(&chosen.selection.ranking);
     viz.demo_cloud(chosen.demo(), &chosen.registration.forward);
     viz.trajectories(&chosen.planned);
