@@ -22,7 +22,9 @@ use crate::error::RobotError;
 use crate::kinematics::IkParams;
 use crate::motion::{LineParams, move_tool_line};
 use crate::pr2::{Arm, pointing_down};
-use crate::scene::knot::{Crossing, CrossingConfiguration, arc_lengths, crossing_configuration, knot_determinant};
+use crate::scene::knot::{
+    Crossing, CrossingConfiguration, OVERHAND_DETERMINANT, arc_lengths, crossing_configuration, knot_determinant,
+};
 use crate::scene::rope::{RopeStep, WORKSPACE_M, overhand};
 use crate::sim::{Held, Simulator, Table};
 use crate::teleop::{MotionParams, close_gripper, home, move_tool, open_gripper, solve_tool_ik};
@@ -259,7 +261,7 @@ fn cover_carries(line: &[Point3<f64>]) -> Vec<Carry> {
         // of the ends.
         let made = config.crossings.iter().filter(|c| !is_original(c)).flat_map(|c| [c.over_s_m, c.under_s_m]);
         config.matches(&overhand())
-            && knot_determinant(&laid) == 3
+            && knot_determinant(&laid) == OVERHAND_DETERMINANT
             && made.into_iter().all(|at| {
                 let others: Vec<f64> = after.iter().copied().filter(|s| (s - at).abs() > 1e-9).collect();
                 clear(&others, at)

@@ -8,6 +8,7 @@ use anyhow::{Context, Result};
 use lfd_appearance::cnn::PatchNet;
 use lfd_demos::Library;
 use lfd_robot::pr2::Pr2;
+use lfd_robot::scene::knot::OVERHAND_DETERMINANT;
 use lfd_robot::scene::rope::RopeStep;
 use lfd_robot::sim::WorldConfig;
 use lfd_robot::sim::pybullet::PyBullet;
@@ -245,7 +246,7 @@ impl Row {
             success,
             success_interval_95: wilson_95(success, transfers.len() as u64),
             refused: transfers.iter().filter(|t| t.refused.is_some()).count() as u64,
-            knotted: transfers.iter().filter(|t| t.knot_determinant == Some(3)).count() as u64,
+            knotted: transfers.iter().filter(|t| t.knot_determinant == Some(OVERHAND_DETERMINANT)).count() as u64,
             selection_median_s: median(&selection),
             best_of,
             transfers,
@@ -310,7 +311,10 @@ pub fn run(args: &TransferArgs) -> Result<()> {
                 println!("      failures: {}", r.failures());
             }
             if r.knotted > 0 {
-                println!("      an overhand knot (knot determinant 3) in {}/{}", r.knotted, r.scenes);
+                println!(
+                    "      an overhand knot (knot determinant {OVERHAND_DETERMINANT}) in {}/{}",
+                    r.knotted, r.scenes
+                );
             }
             if !r.best_of.is_empty() {
                 let counts: Vec<String> = r.best_of.iter().map(u64::to_string).collect();
@@ -326,11 +330,6 @@ pub fn run(args: &TransferArgs) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// A side of the benchmark, as errors name it.
-fn side(prior: bool) -> &'static str {
-    if prior { "with the prior" } else { "without the prior" }
 }
 
 impl Scene {
@@ -428,12 +427,13 @@ fn here(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
                         eprintln!("step {n} seed {seed}{}: {why}", if prior { "" } else { " (no prior)" });
                         (Scene::refused(seed, why), None)
                     }
-                    Err(e) => return Err(e.context(format!("step {n} seed {seed}, {}", side(prior)))),
+                    Err(e) => return Err(e.context(format!("step {n} seed {seed}, {} the prior", Priors::name(prior)))),
                 };
                 if args.ranks > 1 {
                     let tried =
                         ranks(&mut sim, &scene, (&library, &model, &config), !prior, args.ranks, report.as_ref(), &viz);
-                    ended.ranks = tried.with_context(|| format!("step {n} seed {seed}, {}", side(prior)))?;
+                    ended.ranks =
+                        tried.with_context(|| format!("step {n} seed {seed}, {} the prior", Priors::name(prior)))?;
                 }
                 transfers.push(ended);
             }

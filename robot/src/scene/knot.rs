@@ -106,7 +106,11 @@ pub fn crossing_configuration(points: &[Point3<f64>]) -> CrossingConfiguration {
     CrossingConfiguration { crossings: found, passes: passes.into_iter().map(|(_, p)| p).collect() }
 }
 
-/// The knot determinant of the rope closed above everything: 1 unknotted, 3 overhand.
+/// The knot determinant of an overhand knot (a trefoil); an unknotted rope's is 1.
+pub const OVERHAND_DETERMINANT: u64 = 3;
+
+/// The knot determinant of the rope closed above everything: 1 unknotted,
+/// [`OVERHAND_DETERMINANT`] overhand.
 #[must_use]
 pub fn knot_determinant(points: &[Point3<f64>]) -> u64 {
     if points.len() < 2 {
@@ -147,7 +151,7 @@ pub fn knot_determinant(points: &[Point3<f64>]) -> u64 {
 pub fn knot_name(determinant: u64) -> &'static str {
     match determinant {
         1 => "unknot",
-        3 => "overhand",
+        OVERHAND_DETERMINANT => "overhand",
         5 => "figure-eight",
         _ => "other knot",
     }

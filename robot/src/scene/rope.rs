@@ -11,7 +11,9 @@ use nalgebra::{Point3, Rotation2, Vector2};
 use rand::Rng;
 use serde::Serialize;
 
-use super::knot::{CrossingConfiguration, Pass, arc_lengths, crossing_configuration, knot_determinant, knot_name};
+use super::knot::{
+    CrossingConfiguration, OVERHAND_DETERMINANT, Pass, arc_lengths, crossing_configuration, knot_determinant, knot_name,
+};
 use crate::error::RobotError;
 use crate::sim::{RopeSpec, Table};
 
@@ -134,7 +136,7 @@ impl RopeStep {
     pub fn outcome(self, centre_line: &[Point3<f64>]) -> Outcome {
         let configuration = crossing_configuration(centre_line);
         let knot_determinant = knot_determinant(centre_line);
-        let expected_determinant = if self == RopeStep::ReadyToPull { 3 } else { 1 };
+        let expected_determinant = if self == RopeStep::ReadyToPull { OVERHAND_DETERMINANT } else { 1 };
         let success = configuration.matches(&self.goal()) && knot_determinant == expected_determinant;
         Outcome {
             step: self.number(),
