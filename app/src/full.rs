@@ -18,6 +18,7 @@ mod patch_labels;
 mod pipeline;
 mod ply;
 mod pool;
+mod precision_recall;
 mod rates;
 mod registration_cli;
 mod rpm_args;

@@ -69,6 +69,25 @@ impl Regularization {
         }
         Ok(())
     }
+
+    /// The objective a fit minimises (eq. 1 with unit weights, as the module writes it)
+    /// of `f` mapping `points` to `targets`: the squared residuals, `bend` times the
+    /// bending cost, and the penalty on the linear part.
+    #[must_use]
+    pub fn objective(&self, f: &Tps, points: &[Point], targets: &[Point]) -> f64 {
+        let residual: f64 = points
+            .iter()
+            .zip(targets)
+            .map(|(x, t)| {
+                let y = f.eval(x);
+                (0..3).map(|d| (y[d] - t[d]).powi(2)).sum::<f64>()
+            })
+            .sum();
+        // `f.linear` is `B^T`: row k of `B - I` is column k of `f.linear - I`.
+        let deviation = f.linear - Matrix3::identity();
+        let penalty: f64 = (0..3).map(|k| self.rot[k] * deviation.column(k).norm_squared()).sum();
+        residual + self.bend * f.bending_cost() + penalty
+    }
 }
 
 /// Everything about a point set that every fit on it shares: the QR of the affine

@@ -41,6 +41,24 @@ proptest! {
     }
 
     #[test]
+    fn a_fit_minimises_its_objective(seed in 0u64..10_000, n in 5usize..60, flat in any::<bool>(), step in -1e-3f64..1e-3, axis in 0usize..3) {
+        let (x, y) = (cloud(seed, n, flat), cloud(seed + 1, n, flat));
+        let reg = Regularization { bend: 0.05, rot: [0.3, 1.0, 3.0] };
+        let f = TpsBasis::new(&x, "source").expect("basis").fit(&y, None, &reg).expect("fit");
+        let at_fit = reg.objective(&f, &x, &y);
+        // Moves that keep the side conditions: the translation, the linear part, and the
+        // kernel coefficients scaled together.
+        let mut moved = vec![f.clone(), f.clone(), f.clone()];
+        moved[0].translation[axis] += step;
+        moved[1].linear[(axis, (axis + 1) % 3)] += step;
+        moved[2].coefficients.iter_mut().for_each(|a| a.iter_mut().for_each(|v| *v *= 1.0 + step));
+        for g in &moved {
+            let there = reg.objective(g, &x, &y);
+            prop_assert!(at_fit <= there + 1e-12 * there.abs(), "{at_fit} at the fit, {there} moved by {step}");
+        }
+    }
+
+    #[test]
     fn vanishing_bending_interpolates(seed in 0u64..10_000, n in 5usize..60, flat in any::<bool>()) {
         let x = cloud(seed, n, flat);
         let y = cloud(seed + 1, n, false);

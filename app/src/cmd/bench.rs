@@ -32,6 +32,10 @@ pub enum What {
     Transfer(super::bench_transfer::TransferArgs),
     /// Knot: the three steps chained from straight ropes.
     Knot(super::bench_transfer::KnotArgs),
+    /// Appearance priors: registration error and bending cost against ground-truth
+    /// correspondences, and the precision and recall of demo selection, with and without
+    /// the prior, on generated rope scenes (paper Table III and Fig. 4).
+    Priors(super::bench_priors::PriorsArgs),
     /// Terminal recorder: redraw rate while the simulator runs, key press to arm motion.
     Record(super::bench_record::RecordArgs),
 }
@@ -62,6 +66,7 @@ pub fn run(args: &Args) -> Result<()> {
         What::Appearance(a) => super::bench_appearance::run(a),
         What::Transfer(a) => super::bench_transfer::run(a),
         What::Knot(a) => super::bench_transfer::knot(a),
+        What::Priors(a) => super::bench_priors::run(a),
         What::Record(a) => super::bench_record::run(a),
     }
 }

@@ -4,6 +4,7 @@ pub mod appearance;
 pub mod bench;
 pub mod bench_appearance;
 pub mod bench_demos;
+pub mod bench_priors;
 pub mod bench_record;
 pub mod bench_robot;
 pub mod bench_transfer;

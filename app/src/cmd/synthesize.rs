@@ -261,7 +261,7 @@ fn describe(attempt: &Attempt) -> String {
 }
 
 /// A progress bar of `len` items, `what` before it and `done` after its count.
-fn progress(len: usize, what: &str, done: &str) -> ProgressBar {
+pub fn progress(len: usize, what: &str, done: &str) -> ProgressBar {
     ProgressBar::new(len as u64).with_style(
         ProgressStyle::with_template(&format!(
             "{what} [{{bar:30}}] {{pos}}/{{len}} {done}, {{elapsed}} ({{eta}} left)"

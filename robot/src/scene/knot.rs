@@ -52,28 +52,31 @@ impl CrossingConfiguration {
     /// visited in the same order (ids compared up to renumbering).
     #[must_use]
     pub fn matches(&self, pattern: &CrossingConfiguration) -> bool {
-        let ids = |passes: &[Pass]| -> Vec<(bool, usize)> {
-            let mut seen = Vec::new();
-            passes
-                .iter()
-                .map(|p| {
-                    let (over, id) = match *p {
-                        Pass::Over(i) => (true, i),
-                        Pass::Under(i) => (false, i),
-                    };
-                    let k = seen.iter().position(|&s| s == id).unwrap_or_else(|| {
-                        seen.push(id);
-                        seen.len() - 1
-                    });
-                    (over, k)
-                })
-                .collect()
-        };
-        let mine = ids(&self.passes);
         let mut back = self.passes.clone();
         back.reverse();
-        mine == ids(&pattern.passes) || ids(&back) == ids(&pattern.passes)
+        let theirs = canonical(&pattern.passes);
+        canonical(&self.passes) == theirs || canonical(&back) == theirs
     }
+}
+
+/// `passes` as (over, crossing) with the crossings renumbered in the order they are
+/// first met: equal for two readings of one configuration whatever their numbering.
+pub(super) fn canonical(passes: &[Pass]) -> Vec<(bool, usize)> {
+    let mut seen = Vec::new();
+    passes
+        .iter()
+        .map(|p| {
+            let (over, id) = match *p {
+                Pass::Over(i) => (true, i),
+                Pass::Under(i) => (false, i),
+            };
+            let k = seen.iter().position(|&s| s == id).unwrap_or_else(|| {
+                seen.push(id);
+                seen.len() - 1
+            });
+            (over, k)
+        })
+        .collect()
 }
 
 /// The crossings of the polyline `points` (in order along the rope) projected onto the

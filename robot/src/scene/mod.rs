@@ -1,5 +1,6 @@
 //! Scenes with ground truth: ropes and towels on the table, and the knot check.
 
+pub mod correspondence;
 pub mod generate;
 pub mod knot;
 pub mod rope;
