@@ -57,9 +57,14 @@ pub struct RpmArgs {
     /// Weight beta of the appearance prior, pi_ij = exp(-beta * dissimilarity_ij).
     #[arg(long, default_value_t = 10.0, value_parser = non_negative)]
     pub beta: f64,
-    /// Weight of the appearance mismatch in the cost bending(f) + bending(g) + w * mismatch.
+    /// Weight w of the appearance mismatch in the cost bending(f) + bending(g) + w * mismatch
+    /// (+ the histogram term).
     #[arg(long, default_value_t = 1.0, value_parser = non_negative)]
     pub appearance_weight: f64,
+    /// Weight of the chi-squared distance of the two clouds' label histograms in that cost
+    /// (with the prior on; 0: not used).
+    #[arg(long, default_value_t = 0.0, value_parser = non_negative)]
+    pub histogram_weight: f64,
     /// Start from this many rotations about the vertical axis (evenly spaced) and keep the
     /// lowest cost: 2 also tries the source turned half way round.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=36))]
@@ -87,6 +92,7 @@ impl RpmArgs {
             },
             beta: self.beta,
             appearance_weight: self.appearance_weight,
+            histogram_weight: self.histogram_weight,
             turns: self.turns as usize,
         }
     }

@@ -66,6 +66,25 @@ impl ClassProbabilities {
     pub fn row(&self, i: usize) -> &[f64] {
         &self.values[i * self.classes..(i + 1) * self.classes]
     }
+
+    /// The label histogram of the whole cloud: the mean of its points' distributions.
+    #[must_use]
+    pub fn histogram(&self) -> Vec<f64> {
+        let mut sum = vec![0.0; self.classes];
+        for row in self.values.chunks_exact(self.classes) {
+            sum.iter_mut().zip(row).for_each(|(s, v)| *s += v);
+        }
+        let n = self.len().max(1) as f64;
+        sum.iter().map(|s| s / n).collect()
+    }
+}
+
+/// The chi-squared distance `1/2 sum_c (p_c - q_c)^2 / (p_c + q_c)` of two label
+/// histograms, in [0, 1] for distributions: the appearance metric by which the authors'
+/// code filtered demos before registering them.
+#[must_use]
+pub fn chi_squared(p: &[f64], q: &[f64]) -> f64 {
+    0.5 * p.iter().zip(q).filter(|(a, b)| *a + *b > 0.0).map(|(a, b)| (a - b).powi(2) / (a + b)).sum::<f64>()
 }
 
 /// How label distributions are compared.
@@ -135,4 +154,21 @@ pub fn dissimilarity_matrix(
 #[must_use]
 pub fn prior_matrix(dissimilarity: &[f64], beta: f64) -> Vec<f64> {
     dissimilarity.iter().map(|d| (-beta * d).exp()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cloud_s_histogram_is_its_mean_distribution_and_chi_squared_runs_from_0_to_1() {
+        let labels = ClassProbabilities::new(2, vec![1.0, 0.0, 1.0, 3.0, 0.0, 2.0], "labels").unwrap();
+        let h = labels.histogram();
+        assert!((h[0] - 1.25 / 3.0).abs() < 1e-12 && (h[1] - 1.75 / 3.0).abs() < 1e-12, "{h:?}");
+        assert!(chi_squared(&h, &h).abs() < 1e-15);
+        assert!((chi_squared(&[1.0, 0.0], &[0.0, 1.0]) - 1.0).abs() < 1e-12);
+        // Half of 0.25^2 / 0.75 + 0.25^2 / 1.25; the empty class adds nothing.
+        let expected = 0.5 * (0.0625 / 0.75 + 0.0625 / 1.25);
+        assert!((chi_squared(&[0.5, 0.5, 0.0], &[0.25, 0.75, 0.0]) - expected).abs() < 1e-12);
+    }
 }

@@ -82,7 +82,8 @@ impl Candidate {
 pub struct RankEntry {
     /// Index of the source in the slice given to [`rank`].
     pub source: usize,
-    /// `bending_forward + bending_backward + exact.appearance_weight * appearance`.
+    /// `bending_forward + bending_backward + exact.appearance_weight * appearance +
+    /// exact.histogram_weight * histogram`.
     pub cost: f64,
     /// Bending cost of `f` (registration frame).
     pub bending_forward: f64,
@@ -90,18 +91,21 @@ pub struct RankEntry {
     pub bending_backward: Option<f64>,
     /// Appearance mismatch, when both clouds carry labels and the prior is on.
     pub appearance: Option<f64>,
+    /// Chi-squared distance of the clouds' label histograms, likewise.
+    pub histogram: Option<f64>,
     /// Whether the costs come from the exact registration (else from screening).
     pub exact: bool,
 }
 
 impl RankEntry {
-    fn new(source: usize, costs: &RegistrationCosts, appearance_weight: f64, exact: bool) -> Self {
+    fn new(source: usize, costs: &RegistrationCosts, params: &RpmParams, exact: bool) -> Self {
         Self {
             source,
-            cost: costs.cost(appearance_weight),
+            cost: costs.cost(params),
             bending_forward: costs.bending_forward,
             bending_backward: costs.bending_backward,
             appearance: costs.appearance,
+            histogram: costs.histogram,
             exact,
         }
     }
@@ -194,14 +198,13 @@ fn rank_with<'a>(
         |index: usize| move |e: RegistrationError| RegistrationError::InSource { index, error: Box::new(e) };
     // Screen every source unless every one is registered exactly anyway.
     let mut order: Vec<RankEntry> = Vec::new();
-    let weight = params.exact.appearance_weight;
     let candidates: Vec<usize> = if exact_count(n, params) == n {
         (0..n).collect()
     } else {
         order = (0..n)
             .into_par_iter()
             .map(|i| {
-                let entry = RankEntry::new(i, &screen(i).map_err(in_source(i))?, weight, false);
+                let entry = RankEntry::new(i, &screen(i).map_err(in_source(i))?, &params.exact, false);
                 observe(&entry);
                 Ok(entry)
             })
@@ -213,7 +216,7 @@ fn rank_with<'a>(
         .par_iter()
         .map(|&i| {
             let reg = register(cloud(i), &target.cloud, &params.exact).map_err(in_source(i))?;
-            let entry = RankEntry::new(i, &reg.costs(), weight, true);
+            let entry = RankEntry::new(i, &reg.costs(), &params.exact, true);
             observe(&entry);
             Ok((entry, reg))
         })

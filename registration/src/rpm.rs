@@ -11,7 +11,7 @@ use crate::error::RegistrationError;
 use crate::fit::{Regularization, Solution, TpsBasis, Workspace, validate_points};
 use crate::kernel::{Columns, Point};
 use crate::normalize::{UnitBox, to_metric};
-use crate::prior::{ClassProbabilities, Similarity, dissimilarity_matrix, prior_matrix};
+use crate::prior::{ClassProbabilities, Similarity, chi_squared, dissimilarity_matrix, prior_matrix};
 use crate::real::Real;
 use crate::screening::{Screening, ScreeningWork};
 use crate::tps::Tps;
@@ -59,8 +59,11 @@ pub struct RpmParams {
     /// Weight `beta` of the prior (paper eq. 7), 10 as in the authors' code.
     pub beta: f64,
     /// Weight of the appearance mismatch in the cost `bending(f) + bending(g) +
-    /// weight * appearance` (1).
+    /// weight * appearance + histogram_weight * histogram` (1).
     pub appearance_weight: f64,
+    /// Weight of the chi-squared distance of the two clouds' label histograms in that
+    /// cost (0: not used, as the paper ranks).
+    pub histogram_weight: f64,
     /// Starting rotations about the vertical axis, evenly spaced over a full turn (1:
     /// the identity only, as the reference systems). Annealing is local and never turns
     /// a cloud half way round; with several starts the lowest cost wins, so that labels
@@ -84,6 +87,7 @@ impl Default for RpmParams {
             prior: Some(Similarity::HistogramIntersection),
             beta: 10.0,
             appearance_weight: 1.0,
+            histogram_weight: 0.0,
             turns: 1,
         }
     }
@@ -121,12 +125,12 @@ impl RpmParams {
         if self.turns == 0 {
             return Err(RegistrationError::InvalidParameter { name: "turns", value: 0.0, expected: "at least 1" });
         }
-        if !(self.appearance_weight.is_finite() && self.appearance_weight >= 0.0) {
-            return Err(RegistrationError::InvalidParameter {
-                name: "appearance_weight",
-                value: self.appearance_weight,
-                expected: "a finite number >= 0",
-            });
+        for (name, value) in
+            [("appearance_weight", self.appearance_weight), ("histogram_weight", self.histogram_weight)]
+        {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(RegistrationError::InvalidParameter { name, value, expected: "a finite number >= 0" });
+            }
         }
         if !(self.beta.is_finite() && self.beta >= 0.0) {
             return Err(RegistrationError::InvalidParameter {
@@ -259,6 +263,9 @@ pub struct Registration {
     /// Appearance mismatch: the correspondence-weighted mean label dissimilarity
     /// `sum m_ij delta_ij / sum m_ij`, when both clouds carry labels and the prior is on.
     pub appearance: Option<f64>,
+    /// The chi-squared distance of the two clouds' label histograms
+    /// ([`crate::prior::chi_squared`]), when both carry labels and the prior is on.
+    pub histogram: Option<f64>,
     /// Weighted RMS distance (metres) between `f(x_i)` and the soft targets of the last
     /// iteration.
     pub residual_m: f64,
@@ -269,10 +276,11 @@ pub struct Registration {
 }
 
 impl Registration {
-    /// Ranking cost: `bending(f) + bending(g) + appearance_weight * appearance`.
+    /// Ranking cost under `params`' weights: `bending(f) + bending(g) +
+    /// appearance_weight * appearance + histogram_weight * histogram`.
     #[must_use]
-    pub fn cost(&self, appearance_weight: f64) -> f64 {
-        self.costs().cost(appearance_weight)
+    pub fn cost(&self, params: &RpmParams) -> f64 {
+        self.costs().cost(params)
     }
 
     /// The costs ranking compares.
@@ -282,6 +290,7 @@ impl Registration {
             bending_forward: self.bending_forward,
             bending_backward: self.bending_backward,
             appearance: self.appearance,
+            histogram: self.histogram,
         }
     }
 }
@@ -338,11 +347,12 @@ pub fn register(source: &Cloud, target: &Cloud, params: &RpmParams) -> Result<Re
             bending_forward: source.basis.bending(&f_sol.z),
             bending_backward: g.last.as_ref().map(|s| target.basis.bending(&s.z)),
             appearance: outcome.appearance,
+            histogram: appearance.as_ref().map(|a| a.histogram),
             residual_m: outcome.residual * target.frame.scale,
             residual_backward_m: outcome.residual_backward.map(|r| r * source.frame.scale),
             iterations: params.iterations,
         };
-        let cost = reg.cost(params.appearance_weight);
+        let cost = reg.cost(params);
         Ok((reg, cost))
     })
 }
@@ -356,15 +366,19 @@ pub struct RegistrationCosts {
     pub bending_backward: Option<f64>,
     /// Appearance mismatch, when both clouds carry labels and the prior is on.
     pub appearance: Option<f64>,
+    /// Chi-squared distance of the label histograms, likewise.
+    pub histogram: Option<f64>,
 }
 
 impl RegistrationCosts {
-    /// `bending(f) + bending(g) + appearance_weight * appearance`.
+    /// `bending(f) + bending(g) + appearance_weight * appearance + histogram_weight *
+    /// histogram`, with `params`' weights.
     #[must_use]
-    pub fn cost(&self, appearance_weight: f64) -> f64 {
+    pub fn cost(&self, params: &RpmParams) -> f64 {
         self.bending_forward
             + self.bending_backward.unwrap_or(0.0)
-            + self.appearance.map_or(0.0, |a| appearance_weight * a)
+            + self.appearance.map_or(0.0, |a| params.appearance_weight * a)
+            + self.histogram.map_or(0.0, |h| params.histogram_weight * h)
     }
 }
 
@@ -409,8 +423,9 @@ pub fn register_screening(
             bending_forward: f.bending(),
             bending_backward: params.bidirectional.then(|| g.bending()),
             appearance: outcome.appearance,
+            histogram: appearance.as_ref().map(|a| a.histogram),
         };
-        Ok((costs, costs.cost(params.appearance_weight)))
+        Ok((costs, costs.cost(params)))
     })
 }
 
@@ -511,6 +526,8 @@ fn weighted_rms(points: &[Point], targets: &[Point], weights: &[f64]) -> f64 {
 struct Appearance<T> {
     dissimilarity: Vec<f64>,
     prior: Option<Vec<T>>,
+    /// The chi-squared distance of the two clouds' label histograms.
+    histogram: f64,
 }
 
 impl<T: Real> Appearance<T> {
@@ -522,7 +539,8 @@ impl<T: Real> Appearance<T> {
         let dissimilarity = dissimilarity_matrix(ls, lt, similarity)?;
         let prior = (params.beta > 0.0)
             .then(|| prior_matrix(&dissimilarity, params.beta).into_iter().map(T::from_f64).collect());
-        Ok(Some(Self { dissimilarity, prior }))
+        let histogram = chi_squared(&ls.histogram(), &lt.histogram());
+        Ok(Some(Self { dissimilarity, prior, histogram }))
     }
 }
 

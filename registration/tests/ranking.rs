@@ -115,3 +115,54 @@ fn ranking_orders_by_cost_and_reports_bad_sources() {
     assert_eq!(exact_of(&heard).len(), exact_count(clouds.len(), &params));
     assert_eq!(exact_count(3, &params), 3, "no more sources than top_k: all exact");
 }
+
+#[test]
+fn label_histograms_far_from_the_target_s_rank_a_source_down_by_their_weight() {
+    use lfd_registration::{ClassProbabilities, RpmParams, Similarity};
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let (x, y, _) = rope_pair(&mut rng, POINTS);
+    // The target: three classes, its first half of class 0, its second of class 1.
+    let one_hot = |class: &dyn Fn(usize) -> usize| -> ClassProbabilities {
+        let values = (0..POINTS).flat_map(|i| (0..3).map(move |c| if c == class(i) { 1.0 } else { 0.0 })).collect();
+        ClassProbabilities::new(3, values, "labels").expect("labels")
+    };
+    let target_labels = || one_hot(&|i| usize::from(i >= POINTS / 2));
+    let labelled = |points: &[[f64; 3]], labels| Cloud::new(points, Some(labels), "cloud").expect("cloud");
+    // The rope the target was made from, all of class 2, and other ropes labelled as the
+    // target is. A prior of weight 0 leaves the correspondences alone.
+    let mut sources = vec![labelled(&x, one_hot(&|_| 2))];
+    for s in 0..5u64 {
+        sources.push(labelled(&rope(&mut ChaCha8Rng::seed_from_u64(50 + s), POINTS, 1.0, 0.002), target_labels()));
+    }
+    let ranking = |histogram_weight: f64| {
+        let exact = RpmParams {
+            prior: Some(Similarity::HistogramIntersection),
+            beta: 0.0,
+            appearance_weight: 0.0,
+            histogram_weight,
+            ..RpmParams::default()
+        };
+        let params = RankParams { exact, top_k: usize::MAX, ..RankParams::default() };
+        let target = Candidate::new(labelled(&y, target_labels()), &params).expect("target");
+        (rank_clouds(&target, &sources, &params).expect("rank"), params)
+    };
+    let (plain, _) = ranking(0.0);
+    assert_eq!(plain.entries[0].source, 0, "without the histogram term geometry decides");
+    let (weighted, params) = ranking(100.0);
+    assert_ne!(weighted.entries[0].source, 0);
+    for e in &weighted.entries {
+        let h = e.histogram.expect("both clouds are labelled");
+        assert!((h - if e.source == 0 { 1.0 } else { 0.0 }).abs() < 1e-12, "source {}: {h}", e.source);
+        let bending = e.bending_forward + e.bending_backward.unwrap_or(0.0);
+        assert!((e.cost - (bending + params.exact.histogram_weight * h)).abs() < 1e-9, "{e:?}");
+    }
+    // Without the prior nothing is read of the labels.
+    let off = RankParams {
+        exact: RpmParams { prior: None, histogram_weight: 100.0, ..RpmParams::default() },
+        ..RankParams::default()
+    };
+    let target = Candidate::new(labelled(&y, target_labels()), &off).expect("target");
+    let unlabelled = rank_clouds(&target, &sources, &off).expect("rank");
+    assert!(unlabelled.entries.iter().all(|e| e.histogram.is_none()));
+    assert_eq!(unlabelled.entries[0].source, 0);
+}

@@ -144,10 +144,10 @@ fn appearance_prior_resolves_the_half_turn_ambiguity() {
     let (stay, both) = (geometric(1), geometric(2));
     assert!(error(&stay) > 0.3, "the unturned start keeps the rope the wrong way round; error {:.3} m", error(&stay));
     assert!(
-        (stay.cost(1.0) - both.cost(1.0)).abs() < 0.01,
+        (stay.cost(&RpmParams::default()) - both.cost(&RpmParams::default())).abs() < 0.01,
         "both alignments cost the same: {} vs {}",
-        stay.cost(1.0),
-        both.cost(1.0)
+        stay.cost(&RpmParams::default()),
+        both.cost(&RpmParams::default())
     );
     // With the labels the half-turned alignment is the one whose endpoints and crossing
     // agree, for either similarity.

@@ -257,7 +257,7 @@ fn pair(
             };
             100.0 * readings.iter().map(error).fold(f64::INFINITY, f64::min)
         });
-        Ok(Warp { cost: reg.cost(p.appearance_weight), bending: reg.bending_forward, error_cm })
+        Ok(Warp { cost: reg.cost(p), bending: reg.bending_forward, error_cm })
     };
     Ok(Pair {
         target: t,
@@ -365,8 +365,15 @@ fn print(report: &Report, params: &RpmParams) {
         report.scenes_seconds
     );
     println!(
-        "TPS-RPM, {} iterations, prior beta {}, {} starting rotation(s): {} registrations in {:.0} s",
-        params.iterations, params.beta, params.turns, report.registrations, report.registration_seconds
+        "TPS-RPM, {} iterations, {} starting rotation(s), prior beta {}, ranking weights {} (appearance) and {} \
+         (histogram): {} registrations in {:.0} s",
+        params.iterations,
+        params.turns,
+        params.beta,
+        params.appearance_weight,
+        params.histogram_weight,
+        report.registrations,
+        report.registration_seconds
     );
     println!();
     println!("registration error at ground-truth correspondences, and bending cost of f (paper Table III):");

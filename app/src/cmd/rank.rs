@@ -69,6 +69,7 @@ pub fn run(args: &Args) -> Result<()> {
                     "bending_forward": e.bending_forward,
                     "bending_backward": e.bending_backward,
                     "appearance": e.appearance,
+                    "histogram": e.histogram,
                     "exact": e.exact,
                 })
             })

@@ -59,7 +59,7 @@ pub fn run(args: &Args) -> Result<()> {
     }
     write_all_atomic(&outputs)?;
     let seconds = start.elapsed().as_secs_f64();
-    let cost = reg.cost(args.rpm.appearance_weight);
+    let cost = reg.cost(&params);
     if args.json {
         let summary = serde_json::json!({
             "source": args.source.display().to_string(),
@@ -71,6 +71,7 @@ pub fn run(args: &Args) -> Result<()> {
             "bending_forward": reg.bending_forward,
             "bending_backward": reg.bending_backward,
             "appearance": reg.appearance,
+            "histogram": reg.histogram,
             "cost": cost,
             "residual_m": reg.residual_m,
             "out": args.out.as_ref().map(|p| p.display().to_string()),
@@ -94,6 +95,9 @@ pub fn run(args: &Args) -> Result<()> {
         }
         if let Some(a) = reg.appearance {
             println!("  appearance mismatch: {a:.4}");
+        }
+        if let Some(h) = reg.histogram {
+            println!("  label histograms' chi-squared distance: {h:.4}");
         }
         println!("  cost: {cost:.6}   RMS residual: {:.4} (clouds' units)", reg.residual_m);
     }

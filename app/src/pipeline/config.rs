@@ -23,8 +23,8 @@ pub struct TransferConfig {
 }
 
 /// Demo selection: each candidate's score is
-/// `bending_weight * (bending(f) + bending(g)) + appearance_weight * appearance`,
-/// lowest first (paper section VI).
+/// `bending_weight * (bending(f) + bending(g)) + appearance_weight * appearance +
+/// histogram_weight * histogram`, lowest first (paper section VI).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SelectionConfig {
@@ -32,6 +32,8 @@ pub struct SelectionConfig {
     pub bending_weight: f64,
     /// Weight of the appearance mismatch (mean label dissimilarity of matched points).
     pub appearance_weight: f64,
+    /// Weight of the chi-squared distance of the demo's and the scene's label histograms.
+    pub histogram_weight: f64,
     /// Label similarity of the prior: `histogram` (the paper's), `kl` or `none`.
     pub prior: String,
     /// Weight `beta` of the prior in the correspondences (paper eq. 7), for steps 1, 2
@@ -50,6 +52,7 @@ impl Default for SelectionConfig {
         Self {
             bending_weight: 1.0,
             appearance_weight: rpm.appearance_weight,
+            histogram_weight: rpm.histogram_weight,
             prior: "histogram".into(),
             // At 10, step 3's transfers came out right less often than without the prior
             // (127 against 138 of 250 test scenes); at 5 as often (137).
@@ -173,6 +176,7 @@ impl TransferConfig {
             ("warp.bend_final", w.bend_final, w.bend_final > 0.0, positive),
             ("selection.bending_weight", s.bending_weight, s.bending_weight > 0.0, positive),
             ("selection.appearance_weight", s.appearance_weight, s.appearance_weight >= 0.0, non_negative),
+            ("selection.histogram_weight", s.histogram_weight, s.histogram_weight >= 0.0, non_negative),
             (
                 "execution.max_speed_fraction",
                 e.max_speed_fraction,
@@ -227,9 +231,10 @@ impl TransferConfig {
         let exact = RpmParams {
             prior,
             beta: s.beta[step as usize],
-            // The ranker orders by bending + weight * appearance; the ratio keeps the order
-            // of the configured combination.
+            // The ranker orders by bending + weights * appearance terms; the ratios keep the
+            // order of the configured combination.
             appearance_weight: if prior.is_some() { s.appearance_weight / s.bending_weight } else { 0.0 },
+            histogram_weight: if prior.is_some() { s.histogram_weight / s.bending_weight } else { 0.0 },
             turns: s.turns[step as usize],
             ..RpmParams::default()
         };
@@ -254,6 +259,7 @@ mod tests {
         for (text, words) in [
             ("[selection]\nbending_wieght = 2.0\n", "bending_wieght"),
             ("[selection]\nprior = \"cosine\"\n", "selection.prior"),
+            ("[selection]\nhistogram_weight = -1.0\n", "selection.histogram_weight`: -1 is out of range"),
             (
                 "[execution]\nmax_speed_fraction = 1.5\n",
                 "execution.max_speed_fraction`: 1.5 is out of range: a number in (0, 1]",
@@ -277,11 +283,13 @@ mod tests {
         let mut config = TransferConfig::default();
         config.selection.bending_weight = 2.0;
         config.selection.appearance_weight = 0.5;
+        config.selection.histogram_weight = 3.0;
         let on = config.rank_params(RopeStep::Loop, false).unwrap();
         assert_eq!(on.exact.prior, Some(Similarity::HistogramIntersection));
         assert!((on.exact.appearance_weight - 0.25).abs() < 1e-12);
+        assert!((on.exact.histogram_weight - 1.5).abs() < 1e-12);
         let off = config.rank_params(RopeStep::Loop, true).unwrap();
-        assert_eq!((off.exact.prior, off.exact.appearance_weight), (None, 0.0));
+        assert_eq!((off.exact.prior, off.exact.appearance_weight, off.exact.histogram_weight), (None, 0.0, 0.0));
     }
 
     #[test]

@@ -29,6 +29,8 @@ pub struct Ranked {
     pub bending: f64,
     /// Appearance mismatch (with the prior on).
     pub appearance: Option<f64>,
+    /// Chi-squared distance of the label histograms (with the prior on).
+    pub histogram: Option<f64>,
     /// Whether the costs are from the exact registration (else from screening).
     pub exact: bool,
 }
@@ -190,13 +192,16 @@ pub fn select(
     let weights = &config.selection;
     let ranked = |e: &RankEntry| {
         let bending = e.bending_forward + e.bending_backward.unwrap_or(0.0);
-        let appearance = if no_prior { None } else { e.appearance };
+        let (appearance, histogram) = if no_prior { (None, None) } else { (e.appearance, e.histogram) };
         Ranked {
             id: demos[e.source].demo.info.id.clone(),
             step: demos[e.source].demo.info.step.clone(),
-            score: weights.bending_weight * bending + weights.appearance_weight * appearance.unwrap_or(0.0),
+            score: weights.bending_weight * bending
+                + weights.appearance_weight * appearance.unwrap_or(0.0)
+                + weights.histogram_weight * histogram.unwrap_or(0.0),
             bending,
             appearance,
+            histogram,
             exact: e.exact,
         }
     };

@@ -271,6 +271,7 @@ fn transfer_screen_runs_and_shows_ranking_and_outcome() {
         score,
         bending: score * 0.8,
         appearance: Some(score * 0.2),
+        histogram: None,
         exact: true,
     };
     let screened = |id: &str, score: f64| Ranked { exact: false, ..ranked(id, score) };
