@@ -4,7 +4,7 @@
 
 /// Interpolated precision and recall at the cut-offs k = 1..=n of one ranking, or their
 /// means over several.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Curve {
     /// `precision[k - 1]`: the highest precision `|V(j) ∩ V_g| / j` at any cut-off
     /// j >= k (the interpolated precision of the reference the paper cites, under

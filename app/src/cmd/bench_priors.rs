@@ -76,7 +76,7 @@ struct Pair {
 
 /// What one registration gave.
 struct Warp {
-    /// The ranking cost, `bending(f) + bending(g) + appearance_weight * mismatch`.
+    /// The ranking cost under the side's weights (`Registration::cost`).
     cost: f64,
     /// `bending(f)`, in the registration frame.
     bending: f64,

@@ -26,24 +26,29 @@ pub struct Correspondence {
 /// when the ropes differ in configuration, two for ropes without crossings, which
 /// either reading fits. Both ropes are centre lines, points in order along the rope.
 /// Corresponding segments get points at most `spacing_m` apart along the longer of the
-/// two; every cut is a point of both.
+/// two; every cut is a point of both. A "rope" of fewer than two points has none.
 #[must_use]
 pub fn correspondences(source: &[Point3<f64>], target: &[Point3<f64>], spacing_m: f64) -> Vec<Correspondence> {
+    if source.len() < 2 || target.len() < 2 {
+        return Vec::new();
+    }
     let (passes, cuts_of_source) = reading(source);
+    let arc_of_source = arc_lengths(source);
     let backwards: Vec<Point3<f64>> = target.iter().rev().copied().collect();
     [(target, false), (backwards.as_slice(), true)]
         .into_iter()
         .filter_map(|(line, reversed)| {
             let (theirs, cuts_of_target) = reading(line);
             (theirs == passes).then(|| {
+                let arc = arc_lengths(line);
                 let (mut a, mut b) = (Vec::new(), Vec::new());
                 for (s, t) in cuts_of_source.windows(2).zip(cuts_of_target.windows(2)) {
                     let longer = (s[1] - s[0]).max(t[1] - t[0]);
                     let n = ((longer / spacing_m).ceil() as usize).max(1);
                     for k in 0..n {
                         let u = k as f64 / n as f64;
-                        a.push(at_arc(source, s[0] + u * (s[1] - s[0])));
-                        b.push(at_arc(line, t[0] + u * (t[1] - t[0])));
+                        a.push(at_arc(source, &arc_of_source, s[0] + u * (s[1] - s[0])));
+                        b.push(at_arc(line, &arc, t[0] + u * (t[1] - t[0])));
                     }
                 }
                 a.push(source[source.len() - 1]);
@@ -86,9 +91,9 @@ fn direction(line: &[Point3<f64>], s: f64) -> nalgebra::Vector3<f64> {
     line[i] - line[i - 1]
 }
 
-/// The point `s` metres along `line` from its first point.
-fn at_arc(line: &[Point3<f64>], s: f64) -> Point3<f64> {
-    let arc = arc_lengths(line);
+/// The point `s` metres along `line` from its first point; `arc` holds the arc length
+/// at each of its points.
+fn at_arc(line: &[Point3<f64>], arc: &[f64], s: f64) -> Point3<f64> {
     let i = arc.partition_point(|&a| a <= s).clamp(1, line.len() - 1);
     let length = arc[i] - arc[i - 1];
     let t = if length > 0.0 { ((s - arc[i - 1]) / length).clamp(0.0, 1.0) } else { 0.0 };
@@ -166,6 +171,7 @@ mod tests {
         let mirrored: Vec<Point3<f64>> = target.iter().map(|p| Point3::new(p.x, -p.y, p.z)).collect();
         assert!(correspondences(&source, &mirrored, 0.005).is_empty());
         assert_eq!(correspondences(&mirrored, &mirrored, 0.005).len(), 1);
+        assert!(correspondences(&source, &target[..1], 0.005).is_empty());
         // A straight rope has another configuration.
         let straight: Vec<Point3<f64>> = (0..=10).map(|i| Point3::new(0.1 * f64::from(i), 0.0, 0.7)).collect();
         assert!(correspondences(&straight, &target, 0.01).is_empty());
