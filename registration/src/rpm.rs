@@ -229,6 +229,12 @@ impl Cloud {
         self.points.is_empty()
     }
 
+    /// The registration frame: the cloud's unit box.
+    #[must_use]
+    pub fn frame(&self) -> &UnitBox {
+        &self.frame
+    }
+
     /// The TPS basis of the normalised points.
     #[must_use]
     pub fn basis(&self) -> &TpsBasis {

@@ -132,8 +132,9 @@ struct SelectionQuality {
     sources: usize,
     /// Targets with a source of their configuration; the others have no curve.
     targets: usize,
-    without: Ranked,
-    with: Ranked,
+    /// Each side's curves (none when no target has a source of its configuration).
+    without: Option<Ranked>,
+    with: Option<Ranked>,
 }
 
 /// The mean precision-recall curve of one side, and how often its best-ranked source
@@ -276,14 +277,14 @@ fn ground_truth(
     target: &RopeScene,
     fit: &Regularization,
 ) -> Result<Option<(Vec<Correspondence>, f64)>> {
-    let (from, to) = (UnitBox::of(source.cloud.points(), "source")?, UnitBox::of(target.cloud.points(), "target")?);
+    let (from, to) = (source.cloud.frame(), target.cloud.frame());
     let boxed = |frame: &UnitBox, points: &[Point3<f64>]| -> Vec<[f64; 3]> {
         points.iter().map(|p| frame.apply(&[p.x, p.y, p.z])).collect()
     };
     let readings = correspondences(&source.centre_line, &target.centre_line, SPACING_M);
     let mut best: Option<(f64, f64)> = None;
     for c in &readings {
-        let (x, y) = (boxed(&from, &c.source), boxed(&to, &c.target));
+        let (x, y) = (boxed(from, &c.source), boxed(to, &c.target));
         let f = TpsBasis::new(&x, "ground-truth points")?.fit(&y, None, fit)?;
         let objective = fit.objective(&f, &x, &y);
         if best.is_none_or(|b| objective < b.0) {
@@ -342,14 +343,7 @@ fn selection_quality(pairs: &[Pair], sources: &[RopeScene], targets: &[RopeScene
     };
     let (targets_with_match, without) = side(WITHOUT);
     let (_, with) = side(WITH);
-    let empty =
-        || Ranked { top_1: 0, curve: Curve { precision: Vec::new(), recall: Vec::new(), average_precision: 0.0 } };
-    SelectionQuality {
-        sources: sources.len(),
-        targets: targets_with_match,
-        without: without.unwrap_or_else(empty),
-        with: with.unwrap_or_else(empty),
-    }
+    SelectionQuality { sources: sources.len(), targets: targets_with_match, without, with }
 }
 
 /// The report as two tables and a curve.
@@ -403,26 +397,29 @@ fn print(report: &Report, params: &RpmParams) {
          crossing configuration and handedness (paper Fig. 4):",
         sel.sources, sel.targets
     );
+    let (Some(without), Some(with)) = (&sel.without, &sel.with) else {
+        println!("  no target has a source of its configuration");
+        return;
+    };
     println!(
         "  best-ranked source relevant: {} / {} targets without the prior, {} / {} with it",
-        sel.without.top_1, sel.targets, sel.with.top_1, sel.targets
+        without.top_1, sel.targets, with.top_1, sel.targets
     );
     println!(
         "  average precision: {:.3} without the prior, {:.3} with it",
-        sel.without.curve.average_precision, sel.with.curve.average_precision
+        without.curve.average_precision, with.curve.average_precision
     );
     println!("     k   recall  precision (without)   recall  precision (with prior)");
+    // Every curve has a point per source: each target ranks them all.
+    let (a, b) = (&without.curve, &with.curve);
     for k in cut_offs(sel.sources) {
-        let (a, b) = (&sel.without.curve, &sel.with.curve);
-        if k <= a.recall.len() && k <= b.recall.len() {
-            println!(
-                "  {k:>4}   {:>6.3}  {:>9.3}             {:>6.3}  {:>9.3}",
-                a.recall[k - 1],
-                a.precision[k - 1],
-                b.recall[k - 1],
-                b.precision[k - 1]
-            );
-        }
+        println!(
+            "  {k:>4}   {:>6.3}  {:>9.3}             {:>6.3}  {:>9.3}",
+            a.recall[k - 1],
+            a.precision[k - 1],
+            b.recall[k - 1],
+            b.precision[k - 1]
+        );
     }
 }
 
