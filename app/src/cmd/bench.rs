@@ -34,7 +34,8 @@ pub enum What {
     Knot(super::bench_transfer::KnotArgs),
     /// Appearance priors: registration error and bending cost against ground-truth
     /// correspondences, and the precision and recall of demo selection, with and without
-    /// the prior, on generated rope scenes (paper Table III and Fig. 4).
+    /// the prior, on generated rope scenes (paper Table III and Fig. 4) or towel scenes
+    /// (Table IV and Fig. 5).
     Priors(super::bench_priors::PriorsArgs),
     /// Terminal recorder: redraw rate while the simulator runs, key press to arm motion.
     Record(super::bench_record::RecordArgs),

@@ -23,6 +23,9 @@ use crate::seeds::seeds;
 /// The shipped rope model.
 pub const ROPE_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../appearance/models/rope.safetensors");
 
+/// The shipped towel model.
+pub const TOWEL_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../appearance/models/towel.safetensors");
+
 /// Arguments of `lfd demos synthesize`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {

@@ -88,6 +88,31 @@ impl TowelTruth {
     pub fn grid(&self, k: usize) -> (usize, usize) {
         (k / self.nodes_per_side, k % self.nodes_per_side)
     }
+
+    /// The eight symmetries of the square grid (the quarter turns, each with and without
+    /// a mirror), the identity first: `s[k]` is the node that node `k` becomes. The
+    /// towel's four sides and two faces look alike, so each names the same cloth, and a
+    /// node of one towel corresponds to a node of another under any of them.
+    #[must_use]
+    pub fn symmetries(&self) -> Vec<Vec<usize>> {
+        let n = self.nodes_per_side;
+        let last = n.saturating_sub(1);
+        let turn = |(i, j): (usize, usize)| (j, last - i);
+        [false, true]
+            .into_iter()
+            .flat_map(|mirror| {
+                (0..4).map(move |turns| {
+                    (0..n * n)
+                        .map(|k| {
+                            let (i, j) = (k / n, k % n);
+                            let (i, j) = (0..turns).fold(if mirror { (j, i) } else { (i, j) }, |g, _| turn(g));
+                            i * n + j
+                        })
+                        .collect()
+                })
+            })
+            .collect()
+    }
 }
 
 /// Lays a towel on the table at a random place and turn, then brings it into `state`.
@@ -190,4 +215,49 @@ fn carry(
     glide(sim, from + lift, to + lift, 0.8)?;
     glide(sim, to + lift, to + Vector3::new(0.0, 0.0, 0.01), 0.5)?;
     sim.hold_towel_nodes(&[], &to)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn flat(n: usize) -> TowelTruth {
+        let spec = TowelSpec { nodes_per_side: n, ..TowelSpec::default() };
+        let nodes: Vec<Point3<f64>> = (0..n * n).map(|k| Point3::new((k / n) as f64, (k % n) as f64, 0.0)).collect();
+        TowelTruth::of(TowelState::Flat, &spec, &nodes)
+    }
+
+    #[test]
+    fn the_grid_symmetries_are_eight_distinct_permutations_keeping_corners_and_midpoints() {
+        let towel = flat(5);
+        let symmetries = towel.symmetries();
+        assert_eq!(symmetries.len(), 8);
+        assert_eq!(symmetries[0], (0..25).collect::<Vec<_>>());
+        for (a, s) in symmetries.iter().enumerate() {
+            let mut sorted = s.clone();
+            sorted.sort_unstable();
+            assert_eq!(sorted, (0..25).collect::<Vec<_>>(), "symmetry {a} is no permutation");
+            assert!(symmetries[..a].iter().all(|t| t != s), "symmetry {a} repeats");
+            for set in [towel.corners, towel.edge_midpoints] {
+                let mut mapped: Vec<usize> = set.iter().map(|&k| s[k]).collect();
+                let mut want = set.to_vec();
+                mapped.sort_unstable();
+                want.sort_unstable();
+                assert_eq!(mapped, want, "symmetry {a}");
+            }
+            // Neighbours on the grid stay neighbours: distances between nodes are kept.
+            let d = |p: usize, q: usize| {
+                (towel.nodes[p][0] - towel.nodes[q][0]).hypot(towel.nodes[p][1] - towel.nodes[q][1])
+            };
+            for (p, q) in [(0, 1), (0, 6), (7, 13), (3, 24)] {
+                assert!((d(p, q) - d(s[p], s[q])).abs() < 1e-12, "symmetry {a}: {p}-{q}");
+            }
+        }
+        // Half of them mirror: they reverse the order of the corners around the towel.
+        let turning = |s: &Vec<usize>| {
+            let c = towel.corners.map(|k| towel.nodes[s[k]]);
+            (c[1][0] - c[0][0]) * (c[2][1] - c[0][1]) - (c[1][1] - c[0][1]) * (c[2][0] - c[0][0])
+        };
+        assert_eq!(symmetries.iter().filter(|s| turning(s) > 0.0).count(), 4);
+    }
 }
