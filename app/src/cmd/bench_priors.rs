@@ -63,21 +63,11 @@ pub struct PriorsArgs {
 
 /// A generated scene: its labelled cloud and its ground truth.
 struct BenchScene {
+    /// As `lfd scene generate` and `lfd transfer --generate` name it.
+    name: String,
     step: u32,
-    seed: u64,
     cloud: Cloud,
     truth: Truth,
-}
-
-impl BenchScene {
-    /// Its name, as `lfd scene generate` and `lfd transfer --generate` take it.
-    fn name(&self) -> String {
-        let task = match self.truth {
-            Truth::Rope(_) => Task::Rope,
-            Truth::Towel(_) => Task::Towel,
-        };
-        format!("{}:{}:{}", task_name(task), step_name(task, self.step), self.seed)
-    }
 }
 
 /// Source points, and the target points they correspond to, in order.
@@ -126,7 +116,9 @@ struct Report {
     /// Each step's seeds: `[first, last]` of its sources, then of its targets.
     source_seeds: [u64; 2],
     target_seeds: [u64; 2],
-    spacing_m: f64,
+    /// How far apart a rope's ground-truth points lie at most (none for towels, whose
+    /// points are the cloth's nodes).
+    spacing_m: Option<f64>,
     scenes_seconds: f64,
     registrations: usize,
     registration_seconds: f64,
@@ -235,7 +227,7 @@ pub fn run(args: &PriorsArgs) -> Result<()> {
         targets_per_step: args.targets,
         source_seeds: [seeds.start, seeds.start + args.sources - 1],
         target_seeds: [seeds.start + args.sources, seeds.end - 1],
-        spacing_m: SPACING_M,
+        spacing_m: (task == Task::Rope).then_some(SPACING_M),
         scenes_seconds,
         registrations: 2 * pairs.len(),
         registration_seconds,
@@ -295,12 +287,8 @@ fn scenes(
             let scene = generate(&mut sim, task, &step.to_string(), seed, &table)
                 .with_context(|| format!("generating scene {name}"))?;
             let labelled = label_frame(&scene.frame, &table, model).with_context(|| format!("scene {name}"))?;
-            let scene = BenchScene {
-                step,
-                seed,
-                cloud: scene_cloud(&labelled).with_context(|| format!("scene {name}"))?,
-                truth: scene.truth,
-            };
+            let cloud = scene_cloud(&labelled).with_context(|| format!("scene {name}"))?;
+            let scene = BenchScene { name, step, cloud, truth: scene.truth };
             if seed - seeds.start < sources {
                 as_sources.push(scene);
             } else {
@@ -323,7 +311,7 @@ fn pair(
     params: [&RpmParams; 2],
     truth_fit: &Regularization,
 ) -> Result<Pair> {
-    let context = || format!("registering scene {} to {}", source.name(), target.name());
+    let context = || format!("registering scene {} to {}", source.name, target.name);
     let truth = ground_truth(source, target, truth_fit).with_context(context)?;
     let warp = |p: &RpmParams| -> Result<Warp> {
         let reg = register(&source.cloud, &target.cloud, p).with_context(context)?;
@@ -513,7 +501,7 @@ fn print(task: Task, report: &Report, params: &RpmParams) {
         for (k, e) in s.errors.iter().enumerate() {
             let lead = if k == 0 { format!("{:<8}  {:>5}", s.name, s.pairs) } else { " ".repeat(15) };
             println!(
-                "  {lead}  D_{:<10} cm {:>6.2} ({:>6.2})    {:>6.2} ({:>6.2})       {} / {} (sign test p = {:.2})",
+                "  {lead}  D_{:<10} cm {:>6.2} ({:>6.2})    {:>6.2} ({:>6.2})       {} / {} (sign test {})",
                 e.region,
                 e.without.mean_cm,
                 e.without.median_cm,
@@ -521,7 +509,7 @@ fn print(task: Task, report: &Report, params: &RpmParams) {
                 e.with.median_cm,
                 e.with_lower_error,
                 e.without_lower_error,
-                e.sign_test_p
+                if e.sign_test_p < 0.001 { "p < 0.001".into() } else { format!("p = {:.2}", e.sign_test_p) }
             );
         }
         println!(
