@@ -335,11 +335,12 @@ fn pair(
     })
 }
 
-/// The ground truth of `source` to `target` (paper VI-A(i)): every reading of the
-/// target that corresponds to the source ([`readings`]), and the bending cost of the
-/// one whose TPS fit has the lowest TPS objective (eq. 1), in the registration frame
-/// (each scene in its cloud's unit box); none for scenes of different configurations.
-/// Where the scenes fit more than one way, each reading is as right a warp as another.
+/// The ground truth of `source` to `target` (paper VI-A(i), VI-B(ii)): every reading
+/// of the target that corresponds to the source ([`readings`]), and the bending cost of
+/// the one whose TPS fit has the lowest TPS objective (eq. 1), in the registration
+/// frame (each scene in its cloud's unit box); none for scenes of different
+/// configurations. Where the scenes fit more than one way, each reading is as right a
+/// warp as another.
 fn ground_truth(source: &BenchScene, target: &BenchScene, fit: &Regularization) -> Result<Option<(Vec<Reading>, f64)>> {
     let (from, to) = (source.cloud.frame(), target.cloud.frame());
     let boxed = |frame: &UnitBox, points: &[Point3<f64>]| -> Vec<[f64; 3]> {
