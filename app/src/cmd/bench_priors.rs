@@ -348,9 +348,15 @@ fn ground_truth(source: &BenchScene, target: &BenchScene, fit: &Regularization) 
     };
     let readings = readings(&source.truth, &target.truth);
     let mut best: Option<(f64, f64)> = None;
+    // A towel's readings share their source points, and so the basis of the fit.
+    let mut basis: Option<(Vec<[f64; 3]>, TpsBasis)> = None;
     for r in &readings {
         let (x, y) = (boxed(from, &r.source), boxed(to, &r.target));
-        let f = TpsBasis::new(&x, "ground-truth points")?.fit(&y, None, fit)?;
+        let (_, b) = match basis.take() {
+            Some((points, b)) if points == x => basis.insert((points, b)),
+            _ => basis.insert((x.clone(), TpsBasis::new(&x, "ground-truth points")?)),
+        };
+        let f = b.fit(&y, None, fit)?;
         let objective = fit.objective(&f, &x, &y);
         if best.is_none_or(|b| objective < b.0) {
             best = Some((objective, f.bending_cost()));

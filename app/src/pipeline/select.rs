@@ -189,21 +189,17 @@ pub fn select(
     }
     let clouds = demos.iter().map(|c| demo_cloud(&c.demo, &c.path)).collect::<Result<Vec<_>>>()?;
     let target = Candidate::new(scene_cloud(scene)?, &params)?;
-    let weights = &config.selection;
-    let ranked = |e: &RankEntry| {
-        let bending = e.bending_forward + e.bending_backward.unwrap_or(0.0);
-        let (appearance, histogram) = if no_prior { (None, None) } else { (e.appearance, e.histogram) };
-        Ranked {
-            id: demos[e.source].demo.info.id.clone(),
-            step: demos[e.source].demo.info.step.clone(),
-            score: weights.bending_weight * bending
-                + weights.appearance_weight * appearance.unwrap_or(0.0)
-                + weights.histogram_weight * histogram.unwrap_or(0.0),
-            bending,
-            appearance,
-            histogram,
-            exact: e.exact,
-        }
+    // The ranker's cost is the configured score over `bending_weight`
+    // (`TransferConfig::rank_params`); without the prior it has no appearance terms.
+    let bending_weight = config.selection.bending_weight;
+    let ranked = |e: &RankEntry| Ranked {
+        id: demos[e.source].demo.info.id.clone(),
+        step: demos[e.source].demo.info.step.clone(),
+        score: bending_weight * e.cost,
+        bending: e.bending_forward + e.bending_backward.unwrap_or(0.0),
+        appearance: e.appearance,
+        histogram: e.histogram,
+        exact: e.exact,
     };
     progress(Progress::Ranking { demos: clouds.len(), exact: exact_count(clouds.len(), &params) });
     let ranking = rank_clouds_observed(&target, &clouds, &params, &|e| progress(Progress::Scored(ranked(e))))

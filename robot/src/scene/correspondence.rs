@@ -32,23 +32,21 @@ pub fn correspondences(source: &[Point3<f64>], target: &[Point3<f64>], spacing_m
     if source.len() < 2 || target.len() < 2 {
         return Vec::new();
     }
-    let (passes, cuts_of_source) = reading(source);
-    let arc_of_source = arc_lengths(source);
+    let of_source = reading(source);
     let backwards: Vec<Point3<f64>> = target.iter().rev().copied().collect();
     [(target, false), (backwards.as_slice(), true)]
         .into_iter()
         .filter_map(|(line, reversed)| {
-            let (theirs, cuts_of_target) = reading(line);
-            (theirs == passes).then(|| {
-                let arc = arc_lengths(line);
+            let of_target = reading(line);
+            (of_target.passes == of_source.passes).then(|| {
                 let (mut a, mut b) = (Vec::new(), Vec::new());
-                for (s, t) in cuts_of_source.windows(2).zip(cuts_of_target.windows(2)) {
+                for (s, t) in of_source.cuts.windows(2).zip(of_target.cuts.windows(2)) {
                     let longer = (s[1] - s[0]).max(t[1] - t[0]);
                     let n = ((longer / spacing_m).ceil() as usize).max(1);
                     for k in 0..n {
                         let u = k as f64 / n as f64;
-                        a.push(at_arc(source, &arc_of_source, s[0] + u * (s[1] - s[0])));
-                        b.push(at_arc(line, &arc, t[0] + u * (t[1] - t[0])));
+                        a.push(at_arc(source, &of_source.arc, s[0] + u * (s[1] - s[0])));
+                        b.push(at_arc(line, &of_target.arc, t[0] + u * (t[1] - t[0])));
                     }
                 }
                 a.push(source[source.len() - 1]);
@@ -59,17 +57,27 @@ pub fn correspondences(source: &[Point3<f64>], target: &[Point3<f64>], spacing_m
         .collect()
 }
 
-/// A rope read from its first end: its passes in order, each as (over, crossing
-/// renumbered in the order first met, whether the strand below runs to the left of the
-/// one on top), and the arc lengths where it is cut, its two ends and every pass.
-/// Handedness does not change with the reading: both strands turn round.
-fn reading(line: &[Point3<f64>]) -> (Vec<(bool, usize, bool)>, Vec<f64>) {
+/// A rope read from its first end.
+struct Reading {
+    /// Its passes in order, each as (over, crossing renumbered in the order first met,
+    /// whether the strand below runs to the left of the one on top). Handedness does not
+    /// change with the reading: both strands turn round.
+    passes: Vec<(bool, usize, bool)>,
+    /// The arc lengths where it is cut: its two ends and every pass.
+    cuts: Vec<f64>,
+    /// The arc length at each of its points.
+    arc: Vec<f64>,
+}
+
+/// `line` read from its first end.
+fn reading(line: &[Point3<f64>]) -> Reading {
     let configuration = crossing_configuration(line);
+    let arc = arc_lengths(line);
     let left: Vec<bool> = configuration
         .crossings
         .iter()
         .map(|c| {
-            let (over, under) = (direction(line, c.over_s_m), direction(line, c.under_s_m));
+            let (over, under) = (direction(line, &arc, c.over_s_m), direction(line, &arc, c.under_s_m));
             over.x * under.y - over.y * under.x > 0.0
         })
         .collect();
@@ -81,13 +89,14 @@ fn reading(line: &[Point3<f64>]) -> (Vec<(bool, usize, bool)>, Vec<f64>) {
     let mut cuts: Vec<f64> = configuration.crossings.iter().flat_map(|c| [c.over_s_m, c.under_s_m]).collect();
     cuts.sort_by(f64::total_cmp);
     cuts.insert(0, 0.0);
-    cuts.push(arc_lengths(line).last().copied().unwrap_or(0.0));
-    (passes, cuts)
+    cuts.push(arc.last().copied().unwrap_or(0.0));
+    Reading { passes, cuts, arc }
 }
 
-/// The direction of the segment of `line` that holds the point `s` metres along it.
-fn direction(line: &[Point3<f64>], s: f64) -> nalgebra::Vector3<f64> {
-    let i = arc_lengths(line).partition_point(|&a| a <= s).clamp(1, line.len() - 1);
+/// The direction of the segment of `line` that holds the point `s` metres along it;
+/// `arc` holds the arc length at each of its points.
+fn direction(line: &[Point3<f64>], arc: &[f64], s: f64) -> nalgebra::Vector3<f64> {
+    let i = arc.partition_point(|&a| a <= s).clamp(1, line.len() - 1);
     line[i] - line[i - 1]
 }
 
