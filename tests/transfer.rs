@@ -338,6 +338,73 @@ fn steps_synthesised_side_by_side_keep_the_demos_one_process_keeps() {
     assert!(text(&o).contains("--jobs"), "{}", text(&o));
 }
 
+#[test]
+fn the_knot_benchmark_in_two_jobs_reports_what_one_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let library = dir.path().join("library");
+    let lib = library.to_str().unwrap();
+    // One demo of each step: steps 1 and 2 from their first scenes, step 3 from later
+    // seeds (its first scenes keep none).
+    let o = lfd(&["demos", "synthesize", "--library", lib, "--count", "1", "--tries", "2", "--step", "1"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = lfd(&["demos", "synthesize", "--library", lib, "--count", "1", "--tries", "2", "--step", "2"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = lfd(&[
+        "demos",
+        "synthesize",
+        "--library",
+        lib,
+        "--count",
+        "1",
+        "--tries",
+        "10",
+        "--step",
+        "3",
+        "--seed",
+        "100010",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (entries, _) = Library::new(&library).entries();
+    let mut steps: Vec<&str> = entries.iter().map(|e| e.info.step.as_str()).collect();
+    steps.sort_unstable();
+    assert_eq!(steps, ["1", "2", "3"], "one demo per step");
+    let before = snapshot(&library);
+    let bench = |jobs: &str| {
+        let o = lfd(&["bench", "knot", "--library", lib, "--trials", "2", "--seed", "1", "--jobs", jobs, "--json"]);
+        assert!(o.status.success(), "{}", text(&o));
+        let mut report: Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+        // Times differ from run to run; nothing else may.
+        for step in report["trials"]
+            .as_array_mut()
+            .into_iter()
+            .flatten()
+            .flat_map(|t| t["steps"].as_array_mut().map(|s| s.iter_mut().collect::<Vec<_>>()).unwrap_or_default())
+        {
+            for key in ["seconds", "selection_seconds", "execution_sim_seconds", "slowdown"] {
+                step[key] = Value::Null;
+            }
+        }
+        report
+    };
+    let alone = bench("1");
+    let trials = alone["trials"].as_array().expect("the trials");
+    assert_eq!(trials.iter().map(|t| t["seed"].as_u64()).collect::<Vec<_>>(), [Some(1), Some(2)], "{alone}");
+    // Each trial goes step by step until a step goes wrong or is refused.
+    for t in trials {
+        let steps = t["steps"].as_array().expect("the steps performed");
+        assert!(steps.iter().zip(1..).all(|(s, n)| s["step"] == n), "{t}");
+        let right = steps.iter().take_while(|s| s["outcome"]["success"] == true).count();
+        let ended = if t["refused"].is_string() { steps.len() == right } else { steps.len() == (right + 1).min(3) };
+        assert!(ended, "{t}");
+        assert_eq!(t["knotted"], right == 3, "{t}");
+    }
+    assert!(trials.iter().any(|t| !t["steps"].as_array().unwrap().is_empty()), "no step was performed: {alone}");
+    let knotted = trials.iter().filter(|t| t["knotted"] == true).count();
+    assert_eq!(alone["knotted"].as_u64(), Some(knotted as u64), "{alone}");
+    assert_eq!(bench("2"), alone);
+    assert_eq!(snapshot(&library), before, "the knot benchmark changed the library");
+}
+
 /// A library with one step-1 demo whose gripper path runs just above the table 3 m to the
 /// robot's left, beyond either arm's reach wherever the warp takes it; its cloud carries
 /// the rope's four class probabilities when `labelled`.

@@ -103,6 +103,10 @@ pub struct KnotArgs {
     /// Select without the appearance prior.
     #[arg(long)]
     pub no_prior: bool,
+    /// Simulators run at once, each in a process of its own, on consecutive slices of
+    /// the ropes; the report is the one a single simulator gives.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub jobs: u64,
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
@@ -493,10 +497,16 @@ fn job(
     if let Some(config) = &args.config {
         job.arg("--config").arg(config);
     }
+    report_of(job, &name)
+}
+
+/// Runs the job `job` (this program with a `--json` benchmark command line), its stderr
+/// passed through, and reads the report it prints.
+fn report_of<T: serde::de::DeserializeOwned>(mut job: std::process::Command, name: &str) -> Result<T> {
     let o = job
         .stderr(std::process::Stdio::inherit())
         .output()
-        .with_context(|| format!("{name}: starting {}", exe.display()))?;
+        .with_context(|| format!("{name}: starting {}", job.get_program().to_string_lossy()))?;
     anyhow::ensure!(o.status.success(), "{name}: {}", o.status);
     serde_json::from_slice(&o.stdout).with_context(|| format!("{name}: reading its report"))
 }
@@ -523,23 +533,9 @@ fn slices(first: u64, scenes: u64, jobs: u64) -> Vec<(u64, u64)> {
 /// As [`run`].
 pub fn knot(args: &KnotArgs) -> Result<()> {
     let ropes = seeds(args.seed, Some(args.trials), &format!("{} ropes", args.trials))?;
-    let (library, model, config, viz, mut sim) = setup(args.library.as_deref(), args.config.as_deref())?;
-    let mut trials = Vec::new();
-    for seed in ropes {
-        let trial = tie(&mut sim, seed, &library, &model, &config, args.no_prior, &viz)?;
-        let steps: Vec<String> = trial
-            .steps
-            .iter()
-            .map(|r| {
-                format!("step {} `{}` {}", r.step, r.outcome.pattern, if r.outcome.success { "right" } else { "wrong" })
-            })
-            .collect();
-        let refused = trial.refused.as_deref().map_or_else(String::new, |why| format!("; refused: {why}"));
-        eprintln!("rope {seed}: {}{refused}{}", steps.join(", "), if trial.knotted { ": KNOTTED" } else { "" });
-        trials.push(trial);
-    }
-    let right = |step: usize| trials.iter().filter(|t| t.steps.get(step).is_some_and(|r| r.outcome.success)).count();
-    let knotted = trials.iter().filter(|t| t.knotted).count();
+    let trials = if args.jobs > 1 && args.trials > 1 { knots_in_jobs(args)? } else { knots_here(args, ropes)? };
+    let right = |step: usize| trials.iter().filter(|t| t["steps"][step]["outcome"]["success"] == true).count();
+    let knotted = trials.iter().filter(|t| t["knotted"] == true).count();
     let interval = wilson_95(knotted as u64, trials.len() as u64);
     if args.json {
         println!(
@@ -562,6 +558,60 @@ pub fn knot(args: &KnotArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Ties the knot on each of `ropes` in one simulator, a line on stderr per rope; the
+/// trials as the report writes them.
+fn knots_here(args: &KnotArgs, ropes: std::ops::Range<u64>) -> Result<Vec<serde_json::Value>> {
+    let (library, model, config, viz, mut sim) = setup(args.library.as_deref(), args.config.as_deref())?;
+    let mut trials = Vec::new();
+    for seed in ropes {
+        let trial = tie(&mut sim, seed, &library, &model, &config, args.no_prior, &viz)?;
+        let steps: Vec<String> = trial
+            .steps
+            .iter()
+            .map(|r| {
+                format!("step {} `{}` {}", r.step, r.outcome.pattern, if r.outcome.success { "right" } else { "wrong" })
+            })
+            .collect();
+        let refused = trial.refused.as_deref().map_or_else(String::new, |why| format!("; refused: {why}"));
+        eprintln!("rope {seed}: {}{refused}{}", steps.join(", "), if trial.knotted { ": KNOTTED" } else { "" });
+        trials.push(serde_json::to_value(&trial)?);
+    }
+    Ok(trials)
+}
+
+/// The trials in `args.jobs` processes of this program at once, each running `lfd bench
+/// knot` on one slice of the ropes; joined in seed order.
+fn knots_in_jobs(args: &KnotArgs) -> Result<Vec<serde_json::Value>> {
+    // A bad settings file is refused once, before any job starts.
+    TransferConfig::load(args.config.as_deref())?;
+    let library = library_root(args.library.as_deref());
+    let exe = std::env::current_exe().context("finding this program to start the jobs")?;
+    let done = pool::in_turn(args.jobs, &slices(args.seed, args.trials, args.jobs), |&(first, count)| {
+        let name = format!("the job of ropes {first}..{}", first + count);
+        let mut job = std::process::Command::new(&exe);
+        job.args(["bench", "knot", "--json", "--jobs", "1"])
+            .args(["--trials", &count.to_string(), "--seed", &first.to_string()])
+            .arg("--library")
+            .arg(&library);
+        if args.no_prior {
+            job.arg("--no-prior");
+        }
+        if let Some(config) = &args.config {
+            job.arg("--config").arg(config);
+        }
+        let mut report: serde_json::Value = report_of(job, &name)?;
+        match report["trials"].take() {
+            serde_json::Value::Array(trials) => Ok(trials),
+            _ => anyhow::bail!("{name}: its report has no trials"),
+        }
+    });
+    let mut trials = Vec::new();
+    for result in done {
+        trials.extend(result?);
+    }
+    Ok(trials)
 }
 
 #[cfg(test)]
