@@ -374,14 +374,11 @@ fn the_knot_benchmark_in_two_jobs_reports_what_one_does() {
         assert!(o.status.success(), "{}", text(&o));
         let mut report: Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
         // Times differ from run to run; nothing else may.
-        for step in report["trials"]
-            .as_array_mut()
-            .into_iter()
-            .flatten()
-            .flat_map(|t| t["steps"].as_array_mut().map(|s| s.iter_mut().collect::<Vec<_>>()).unwrap_or_default())
-        {
-            for key in ["seconds", "selection_seconds", "execution_sim_seconds", "slowdown"] {
-                step[key] = Value::Null;
+        for trial in report["trials"].as_array_mut().into_iter().flatten() {
+            for step in trial["steps"].as_array_mut().into_iter().flatten() {
+                for key in ["seconds", "selection_seconds", "execution_sim_seconds"] {
+                    step[key] = Value::Null;
+                }
             }
         }
         report
