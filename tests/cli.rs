@@ -253,6 +253,25 @@ fn fails(args: &[&str], code: i32, words: &[&str]) {
 }
 
 #[test]
+fn counts_of_nothing_are_refused_naming_the_flag() {
+    let sc = Scene::new();
+    let library = sc.s("library");
+    let refused: [(&[&str], &str); 7] = [
+        (&["demos", "--library", &library, "synthesize", "--count", "0"], "--count"),
+        (&["demos", "--library", &library, "synthesize", "--tries", "0"], "--tries"),
+        (&["demo", "--library", &library, "--demos", "0"], "--demos"),
+        (&["bench", "transfer", "--library", &library, "--scenes", "0"], "--scenes"),
+        (&["bench", "knot", "--library", &library, "--trials", "0"], "--trials"),
+        (&["bench", "demos", "--demos", "0"], "--demos"),
+        (&["bench", "demos", "--seconds", "0"], "--seconds"),
+    ];
+    for (args, flag) in refused {
+        fails(args, 2, &[flag, "'0'"]);
+    }
+    assert!(!sc.path("library").exists(), "a refused command made the library");
+}
+
+#[test]
 fn bad_input_gets_clear_errors_and_leaves_no_output() {
     let sc = Scene::new();
     let mut rng = ChaCha8Rng::seed_from_u64(5);

@@ -9,10 +9,10 @@ use lfd_demos::{ArmSample, ArmSpec, Camera, Cloud, DemoInfo, Library, Pose, Scen
 #[derive(Debug, clap::Args)]
 pub struct DemosArgs {
     /// Seconds of recording at 30 Hz (both arms).
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..))]
     pub seconds: u32,
     /// Demos in the library that `list` is timed on.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u32).range(1..))]
     pub demos: u32,
     /// Print one JSON object on stdout.
     #[arg(long)]

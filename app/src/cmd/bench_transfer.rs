@@ -34,7 +34,7 @@ pub struct TransferArgs {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Test scenes per step.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
     pub scenes: u64,
     /// Only this step (1, 2 or 3); every step when absent.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=3))]
@@ -95,7 +95,7 @@ pub struct KnotArgs {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Straight ropes to knot.
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..))]
     pub trials: u64,
     /// Seed of the first rope (library scenes start at 100000).
     #[arg(long, default_value_t = 1)]

@@ -30,7 +30,7 @@ pub struct Args {
     #[arg(long)]
     pub library: Option<PathBuf>,
     /// Demos per step in a new library.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub demos: usize,
     /// The step of the test scene (1: make a loop, 2: lay the end over the loop, 3: lay the
     /// last lobe over the end, which ties the knot).

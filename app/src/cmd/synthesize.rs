@@ -36,13 +36,13 @@ pub struct Args {
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=3))]
     pub step: Option<u32>,
     /// Demos to keep per step.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub count: usize,
     /// Seed of the first scene; later scenes use the following seeds.
     #[arg(long, default_value_t = 100_000)]
     pub seed: u64,
     /// Scenes tried per step before giving up, as a multiple of `--count`.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub tries: usize,
     /// The patch CNN that labels the demo scenes.
     #[arg(long, default_value = ROPE_MODEL)]
@@ -140,7 +140,7 @@ fn one_step_at_a_time(
 /// How many scenes a step tries at most (with `--chain`, how many ropes are tried); as
 /// many as there are seeds when `--count × --tries` is more.
 fn scenes_tried(args: &Args) -> u64 {
-    (args.count as u64).saturating_mul(args.tries as u64).max(1)
+    (args.count as u64).saturating_mul(args.tries as u64)
 }
 
 /// The first seed of the `k`-th step demonstrated: seeds of different steps do not
