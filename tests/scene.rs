@@ -107,6 +107,7 @@ fn scene_check_reports_a_tampered_scene_and_bad_fields() {
     assert!(generate("rope", "3", &out, &["--seed", "2"]).status.success());
     let path = out.join("scene.json");
     let mut scene: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let original = scene.clone();
     scene["truth"]["pattern"] = Value::from("OU");
     std::fs::write(&path, serde_json::to_vec(&scene).unwrap()).unwrap();
     let o = lfd(&["scene", "check", out.to_str().unwrap()]);
@@ -131,6 +132,27 @@ fn scene_check_reports_a_tampered_scene_and_bad_fields() {
     let o = lfd(&["scene", "check", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o).1.contains("field `truth.pattern`"), "{}", text(&o).1);
+    // Points that are not a link apart, or another rope than the one simulated.
+    let mut spread = original.clone();
+    for p in spread["truth"]["centre_line"].as_array_mut().unwrap() {
+        for c in p.as_array_mut().unwrap().iter_mut().take(2) {
+            *c = Value::from(c.as_f64().unwrap() * 2.0);
+        }
+    }
+    std::fs::write(&path, serde_json::to_vec(&spread).unwrap()).unwrap();
+    let o = lfd(&["scene", "check", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o).1.contains("field `truth.centre_line`: points one link (0.025 m) apart expected"),
+        "{}",
+        text(&o).1
+    );
+    let mut thick = original;
+    thick["objects"]["rope"]["radius_m"] = Value::from(0.02);
+    std::fs::write(&path, serde_json::to_vec(&thick).unwrap()).unwrap();
+    let o = lfd(&["scene", "check", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("field `objects.rope`: the simulated rope expected"), "{}", text(&o).1);
     std::fs::write(&path, "{").unwrap();
     let o = lfd(&["scene", "check", out.to_str().unwrap()]);
     assert!(text(&o).1.contains("scene.json"), "{}", text(&o).1);

@@ -257,7 +257,8 @@ pub fn read_rope_scene(dir: &Path) -> Result<RopeSceneFile> {
             }
         })
         .collect::<Result<Vec<_>>>()?;
-    let links = RopeSpec::default().links;
+    let rope = RopeSpec::default();
+    let links = rope.links;
     if line.len() != links + 1 {
         bail!(
             "{}: field `truth.centre_line`: {} points expected (a rope of {links} links), found {}",
@@ -273,8 +274,29 @@ pub fn read_rope_scene(dir: &Path) -> Result<RopeSceneFile> {
             format!("{}: field `truth.pattern`: a crossing pattern such as \"OU\" expected", path.display())
         })?
         .to_owned();
+    // The rope is laid with a joint at every point: the points must be a link apart, and
+    // the rope the one lfd simulates.
+    if let Some(i) = (1..line.len())
+        .find(|&i| ((line[i] - line[i - 1]).norm() / rope.link_length_m - 1.0).abs() > LINK_LENGTH_TOLERANCE)
+    {
+        bail!(
+            "{}: field `truth.centre_line`: points one link ({} m) apart expected, points {} and {i} are {:.4} m apart",
+            path.display(),
+            rope.link_length_m,
+            i - 1,
+            (line[i] - line[i - 1]).norm()
+        );
+    }
+    let stored_rope = field("objects")?.get("rope").cloned().map(serde_json::from_value::<RopeSpec>);
+    if !matches!(stored_rope, Some(Ok(stored)) if stored == rope) {
+        bail!("{}: field `objects.rope`: the simulated rope expected, {}", path.display(), json!(rope));
+    }
     Ok(RopeSceneFile { step: step as u32, centre_line: line, pattern })
 }
+
+/// How far two successive points of a stored centre line may be from one link apart, as
+/// a fraction of the link: a settled rope's are within 0.1 %.
+const LINK_LENGTH_TOLERANCE: f64 = 0.1;
 
 fn run_check(args: &CheckArgs) -> Result<()> {
     let path = args.dir.join("scene.json");
