@@ -226,8 +226,8 @@ pub struct RopeSceneFile {
 /// The rope scene in `dir` (its `scene.json`).
 ///
 /// # Errors
-/// A missing or malformed `scene.json`, a scene of another task, or a centre line the
-/// simulated rope cannot be laid along, naming the file and the field.
+/// A missing or malformed `scene.json`, a scene of another task or rope, or a centre
+/// line the simulated rope cannot be laid along, naming the file and the field.
 pub fn read_rope_scene(dir: &Path) -> Result<RopeSceneFile> {
     let path = dir.join("scene.json");
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
