@@ -272,6 +272,27 @@ fn counts_of_nothing_are_refused_naming_the_flag() {
 }
 
 #[test]
+fn a_library_that_is_a_file_is_refused_naming_it_and_left_as_it_is() {
+    let sc = Scene::new();
+    let file = sc.path("notes.txt");
+    std::fs::write(&file, "not a library").unwrap();
+    let f = sc.s("notes.txt");
+    let refused: [&[&str]; 7] = [
+        &["demos", "--library", &f, "list"],
+        &["demos", "--library", &f, "synthesize", "--step", "1", "--count", "1"],
+        &["transfer", "--generate", "rope:2:3", "--library", &f],
+        &["bench", "transfer", "--library", &f, "--scenes", "1"],
+        &["bench", "knot", "--library", &f, "--trials", "1"],
+        &["demo", "--library", &f],
+        &["record", "--library", &f],
+    ];
+    for args in refused {
+        fails(args, 2, &["--library", "notes.txt", "a demo library is a directory"]);
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "not a library");
+}
+
+#[test]
 fn bad_input_gets_clear_errors_and_leaves_no_output() {
     let sc = Scene::new();
     let mut rng = ChaCha8Rng::seed_from_u64(5);

@@ -27,8 +27,54 @@ pub fn exit_code(result: anyhow::Result<()>) -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", chain_message(&e));
             std::process::ExitCode::from(if e.downcast_ref::<UsageError>().is_some() { 2 } else { 1 })
         }
+    }
+}
+
+/// The error and its causes, each after a colon, leaving out a cause whose message is
+/// already there: many errors (the demo library's file errors, the recording sink's)
+/// write their cause into their own message as well as giving it as their source.
+#[must_use]
+pub fn chain_message(error: &anyhow::Error) -> String {
+    let mut message = error.to_string();
+    for cause in error.chain().skip(1) {
+        let text = cause.to_string();
+        if !message.contains(&text) {
+            message.push_str(": ");
+            message.push_str(&text);
+        }
+    }
+    message
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An error that writes its cause into its message and gives it as its source.
+    #[derive(Debug)]
+    struct Wrapping(std::io::Error);
+
+    impl std::fmt::Display for Wrapping {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(f, "opening the recording: {}", self.0)
+        }
+    }
+
+    impl std::error::Error for Wrapping {
+        fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+            Some(&self.0)
+        }
+    }
+
+    #[test]
+    fn a_cause_already_in_the_message_is_said_once_and_others_are_all_said() {
+        let io = || std::io::Error::new(std::io::ErrorKind::NotADirectory, "Not a directory");
+        let wrapped = anyhow::Error::new(Wrapping(io())).context("demo.mcap");
+        assert_eq!(chain_message(&wrapped), "demo.mcap: opening the recording: Not a directory");
+        let plain = anyhow::Error::new(io()).context("reading the index").context("library /tmp/l");
+        assert_eq!(chain_message(&plain), "library /tmp/l: reading the index: Not a directory");
     }
 }

@@ -15,6 +15,7 @@ use lfd_robot::sim::pybullet::PyBullet;
 
 use super::demos::library_root;
 use super::synthesize::ROPE_MODEL;
+use crate::cli_error::chain_message;
 use crate::pipeline::chain::tie;
 use crate::pipeline::config::{ExecutionConfig, TransferConfig};
 use crate::pipeline::execute::is_refusal;
@@ -116,7 +117,7 @@ pub struct KnotArgs {
 /// `config` (the defaults without one), no viewer and a headless simulator.
 fn setup(library: Option<&Path>, config: Option<&Path>) -> Result<(Library, PatchNet, TransferConfig, Viz, PyBullet)> {
     let config = TransferConfig::load(config)?;
-    let library = Library::new(library_root(library));
+    let library = Library::new(library_root(library)?);
     let model = PatchNet::load(Path::new(ROPE_MODEL))?;
     let viz = Viz::open(&Sink::Off)?;
     let sim = PyBullet::new(Pr2::builtin()?, WorldConfig::default()).context("starting the simulator")?;
@@ -427,7 +428,7 @@ fn here(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
                 let (mut ended, report) = match transfer(&mut sim, &scene, &library, &model, &config, !prior, &viz) {
                     Ok(report) => (Scene::of(seed, &report), Some(report)),
                     Err(e) if is_refusal(&e) => {
-                        let why = format!("{e:#}");
+                        let why = chain_message(&e);
                         eprintln!("step {n} seed {seed}{}: {why}", if prior { "" } else { " (no prior)" });
                         (Scene::refused(seed, why), None)
                     }
@@ -453,7 +454,7 @@ fn here(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
 fn in_jobs(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
     // A bad settings file is refused once, before any job starts.
     TransferConfig::load(args.config.as_deref())?;
-    let library = library_root(args.library.as_deref());
+    let library = library_root(args.library.as_deref())?;
     let exe = std::env::current_exe().context("finding this program to start the jobs")?;
     let slices = slices(args.seed, args.scenes, args.jobs);
     let mut work: Vec<(u32, bool, u64, u64)> = Vec::new();
@@ -586,7 +587,7 @@ fn knots_here(args: &KnotArgs, ropes: std::ops::Range<u64>) -> Result<Vec<serde_
 fn knots_in_jobs(args: &KnotArgs) -> Result<Vec<serde_json::Value>> {
     // A bad settings file is refused once, before any job starts.
     TransferConfig::load(args.config.as_deref())?;
-    let library = library_root(args.library.as_deref());
+    let library = library_root(args.library.as_deref())?;
     let exe = std::env::current_exe().context("finding this program to start the jobs")?;
     let done = pool::in_turn(args.jobs, &slices(args.seed, args.trials, args.jobs), |&(first, count)| {
         let name = format!("the job of ropes {first}..{}", first + count);

@@ -14,6 +14,7 @@ use lfd_robot::script;
 use lfd_robot::sim::WorldConfig;
 use lfd_robot::sim::pybullet::PyBullet;
 
+use super::demos::library_directory;
 use super::synthesize::{self, ROPE_MODEL};
 use super::transfer::print_report;
 use crate::pipeline::config::TransferConfig;
@@ -74,8 +75,8 @@ fn default_library() -> Result<PathBuf> {
 /// A library that cannot be made, and any transfer error.
 pub fn run(args: &Args) -> Result<()> {
     let root = match &args.library {
-        Some(root) => root.clone(),
-        None => default_library()?,
+        Some(root) => library_directory(root.clone(), "--library")?,
+        None => library_directory(default_library()?, "the default library")?,
     };
     let library = Library::new(&root);
     let step = RopeStep::from_number(args.step)?;

@@ -8,6 +8,7 @@ use lfd_demos::library::Unreadable;
 use lfd_demos::{Demo, Entry, Library, read_demo};
 use serde_json::json;
 
+use crate::cli_error::UsageError;
 use crate::ply::{self, PointCloud};
 
 /// Arguments of `lfd demos`.
@@ -64,20 +65,38 @@ pub enum DemosCommand {
 }
 
 /// The library's directory: `--library`, then `LFD_LIBRARY`, then the user's data dir.
-#[must_use]
-pub fn library_root(flag: Option<&Path>) -> PathBuf {
-    if let Some(p) = flag {
-        return p.to_path_buf();
+///
+/// # Errors
+/// A [`UsageError`] when what it names is there but is not a directory.
+pub fn library_root(flag: Option<&Path>) -> Result<PathBuf, UsageError> {
+    let (root, named_by) = if let Some(p) = flag {
+        (p.to_path_buf(), "--library")
+    } else if let Some(p) = std::env::var_os("LFD_LIBRARY").filter(|p| !p.is_empty()) {
+        (PathBuf::from(p), "LFD_LIBRARY")
+    } else {
+        let data = std::env::var_os("XDG_DATA_HOME")
+            .filter(|p| !p.is_empty())
+            .map(PathBuf::from)
+            .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".local/share")))
+            .unwrap_or_else(|| PathBuf::from("."));
+        (data.join("lfd/demos"), "the default library")
+    };
+    library_directory(root, named_by)
+}
+
+/// `root`, when it is a directory or not there yet (a library is made on its first
+/// demo).
+///
+/// # Errors
+/// A [`UsageError`] naming `named_by` when `root` is something else, such as a file.
+pub fn library_directory(root: PathBuf, named_by: &str) -> Result<PathBuf, UsageError> {
+    match std::fs::metadata(&root) {
+        Ok(m) if !m.is_dir() => Err(UsageError(format!(
+            "{named_by} {}: a demo library is a directory, and this is not one",
+            root.display()
+        ))),
+        _ => Ok(root),
     }
-    if let Some(p) = std::env::var_os("LFD_LIBRARY").filter(|p| !p.is_empty()) {
-        return PathBuf::from(p);
-    }
-    let data = std::env::var_os("XDG_DATA_HOME")
-        .filter(|p| !p.is_empty())
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".local/share")))
-        .unwrap_or_else(|| PathBuf::from("."));
-    data.join("lfd/demos")
 }
 
 /// Runs `lfd demos`.
@@ -85,7 +104,7 @@ pub fn library_root(flag: Option<&Path>) -> PathBuf {
 /// # Errors
 /// Data errors naming the file and what is wrong with it.
 pub fn run(args: &Args) -> Result<()> {
-    let library = Library::new(library_root(args.library.as_deref()));
+    let library = Library::new(library_root(args.library.as_deref())?);
     match &args.command {
         DemosCommand::List { task, json } => {
             list(&library, task.as_deref(), *json);

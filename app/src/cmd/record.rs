@@ -56,7 +56,7 @@ pub fn run(args: &Args) -> Result<()> {
     let keys = args.keys.as_deref().map(Keymap::load).transpose()?.unwrap_or_default();
     let config = TransferConfig::load(args.config.as_deref())?;
     let (step, seed) = origin(&args.scene).with_context(|| format!("--scene {}", args.scene))?;
-    let library = Library::new(library_root(args.library.as_deref()));
+    let library = Library::new(library_root(args.library.as_deref())?);
     let app = App::new(library.clone(), keys, (step, seed));
     let log = args.log.clone().unwrap_or_else(|| cache_dir().join("record.log"));
     tui::run(

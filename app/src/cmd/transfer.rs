@@ -79,7 +79,7 @@ impl ViewerArgs {
 pub fn run(args: &Args) -> Result<()> {
     let scene = test_scene(args.scene.as_deref(), args.generate.as_deref())?;
     let config = TransferConfig::load(args.config.as_deref())?;
-    let library = Library::new(library_root(args.library.as_deref()));
+    let library = Library::new(library_root(args.library.as_deref())?);
     let model = PatchNet::load(&args.model)?;
     let mut viz = Viz::open(&args.viewer.sink())?;
     let mut sim = PyBullet::new(Pr2::builtin()?, WorldConfig::default()).context("starting the simulator")?;

@@ -14,6 +14,7 @@ use super::config::TransferConfig;
 use super::execute::is_refusal;
 use super::transfer::{Report, TestScene, lay_out, see, transfer_seen};
 use super::viz::Viz;
+use crate::cli_error::chain_message;
 
 /// One attempt at the knot.
 #[derive(Debug, Clone, Serialize)]
@@ -56,7 +57,7 @@ pub fn tie(
                 }
             }
             Err(e) if is_refusal(&e) => {
-                trial.refused = Some(format!("step {}: {e:#}", step.number()));
+                trial.refused = Some(format!("step {}: {}", step.number(), chain_message(&e)));
                 return Ok(trial);
             }
             Err(e) => return Err(e.context(format!("rope {seed}, step {}", step.number()))),

@@ -99,7 +99,8 @@ pub struct CandidateDemo {
 pub fn candidates(library: &Library, task: &str, step: Option<&str>) -> Result<Vec<CandidateDemo>> {
     let (entries, unreadable) = library.entries();
     if let Some(bad) = unreadable.first() {
-        bail!("{}: {} (run `lfd demos check`)", bad.path.display(), bad.error);
+        // The error names the file.
+        bail!("{} (run `lfd demos check`)", bad.error);
     }
     let chosen: Vec<_> =
         entries.iter().filter(|e| e.info.task == task && step.is_none_or(|s| e.info.step == s)).collect();

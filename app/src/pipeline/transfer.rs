@@ -24,7 +24,7 @@ use super::perceive::{Labelled, label_frame};
 use super::select::{Progress, Ranked, Selection, candidates, select};
 use super::synthesize::{ROPE_TASK, SETTLE_SECS};
 use super::viz::{Viz, WORLD_HZ};
-use crate::cli_error::UsageError;
+use crate::cli_error::{UsageError, chain_message};
 
 /// The test scene of a transfer.
 #[derive(Debug, Clone, PartialEq)]
@@ -386,9 +386,8 @@ pub fn test_scene(dir: Option<&Path>, generate: Option<&str>) -> Result<TestScen
             let scene = crate::cmd::scene::read_rope_scene(dir)?;
             Ok(TestScene::Laid { step: RopeStep::from_number(scene.step)?, centre_line: scene.centre_line })
         }
-        (None, Some(spec)) => {
-            TestScene::generated(spec).map_err(|e| UsageError(format!("--generate {spec}: {e:#}")).into())
-        }
+        (None, Some(spec)) => TestScene::generated(spec)
+            .map_err(|e| UsageError(format!("--generate {spec}: {}", chain_message(&e))).into()),
         _ => Err(UsageError("give the test scene with --scene DIR or --generate rope:STEP:SEED".into()).into()),
     }
 }

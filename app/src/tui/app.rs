@@ -15,6 +15,7 @@ use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
 use super::keys::{Action, JogAxis, Keymap, Scope};
 use super::messages::{CameraImage, Control, Level, PlaybackState, Recording, Request, RobotState, Update};
+use crate::cli_error::chain_message;
 use crate::pipeline::select::{Progress, Ranked};
 use crate::pipeline::transfer::{TestScene, test_scene};
 
@@ -522,7 +523,7 @@ impl App {
             Err(e) => {
                 self.say(
                     Level::Error,
-                    format!("test scene `{text}`: {e:#} (or a directory from `lfd scene generate`)"),
+                    format!("test scene `{text}`: {} (or a directory from `lfd scene generate`)", chain_message(&e)),
                 );
                 Vec::new()
             }

@@ -33,6 +33,7 @@ use ratatui::crossterm::event::{self, Event, KeyEvent, KeyEventKind};
 use self::app::{App, AppEvent};
 use self::messages::{Level, Request, Update};
 use self::worker::{Setup, Worker};
+use crate::cli_error::chain_message;
 use crate::pipeline::config::TransferConfig;
 use crate::pipeline::transfer::TestScene;
 use crate::pipeline::viz::{Sink, Viz};
@@ -93,7 +94,7 @@ impl SimThread {
                         worker.run(&inbox)
                     }
                     Err(e) => {
-                        let _ = ready.send(Err(format!("{e:#}")));
+                        let _ = ready.send(Err(chain_message(&e)));
                         Ok(())
                     }
                 }

@@ -27,6 +27,7 @@ use nalgebra::Isometry3;
 use super::messages::{
     ArmState, CameraImage, Control, Level, PlaybackState, Recording, Request, RobotState, Update, holding,
 };
+use crate::cli_error::chain_message;
 use crate::cmd::demos::utc;
 use crate::pipeline::config::TransferConfig;
 use crate::pipeline::execute::recorded;
@@ -178,7 +179,7 @@ impl<S: Simulator> Worker<S> {
 
     fn report(&self, result: Result<()>) {
         if let Err(e) = result {
-            self.log(Level::Error, format!("{e:#}"));
+            self.log(Level::Error, chain_message(&e));
         }
     }
 
@@ -207,7 +208,7 @@ impl<S: Simulator> Worker<S> {
             Request::Transfer { scene, no_prior } => {
                 let started = self.transfer(&scene, no_prior);
                 if let Err(e) = &started {
-                    self.send(Update::TransferOutcome(format!("{e:#}"), false));
+                    self.send(Update::TransferOutcome(chain_message(e), false));
                 }
                 started
             }
@@ -411,7 +412,10 @@ impl<S: Simulator> Worker<S> {
         let origin = match demo.info.origin.as_deref().map(TestScene::generated) {
             Some(Ok(scene)) => Some(scene),
             Some(Err(e)) => {
-                self.log(Level::Error, format!("{}: origin: {e:#}: playing in the scene as it is", path.display()));
+                self.log(
+                    Level::Error,
+                    format!("{}: origin: {}: playing in the scene as it is", path.display(), chain_message(&e)),
+                );
                 None
             }
             None => {
