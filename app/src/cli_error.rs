@@ -1,5 +1,5 @@
-//! The one error the binary distinguishes: a command line that is wrong (exit 2), as
-//! opposed to data that is wrong (exit 1).
+//! How the binary says what went wrong: a command line that is wrong (exit 2), as
+//! opposed to data that is wrong (exit 1), and an error with its causes, each said once.
 
 /// A usage error found after argument parsing (e.g. flags that contradict each other).
 #[derive(Debug)]
