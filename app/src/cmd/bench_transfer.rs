@@ -452,10 +452,7 @@ fn here(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
 /// `lfd bench transfer` on one slice of the seeds of one step and side; their rows are
 /// joined in seed order.
 fn in_jobs(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
-    // A bad settings file is refused once, before any job starts.
-    TransferConfig::load(args.config.as_deref())?;
-    let library = library_root(args.library.as_deref())?;
-    let exe = std::env::current_exe().context("finding this program to start the jobs")?;
+    let jobs = Jobs::new(args.library.as_deref(), args.config.as_deref())?;
     let slices = slices(args.seed, args.scenes, args.jobs);
     let mut work: Vec<(u32, bool, u64, u64)> = Vec::new();
     for &n in steps {
@@ -463,7 +460,7 @@ fn in_jobs(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
             work.extend(slices.iter().map(|&(first, count)| (n, prior, first, count)));
         }
     }
-    let done = pool::in_turn(args.jobs, &work, |&piece| job(&exe, &library, args, piece));
+    let done = pool::in_turn(args.jobs, &work, |&piece| job(&jobs, args, piece));
     let mut rows: Vec<Row> = Vec::new();
     let mut library_demos = 0;
     for result in done {
@@ -480,25 +477,47 @@ fn in_jobs(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
     Ok(Bench::of(library_demos, rows))
 }
 
-/// Runs `exe bench transfer` on the seeds `first..first + count` of step `n` with or
+/// Runs `lfd bench transfer` on the seeds `first..first + count` of step `n` with or
 /// without the prior, and reads its report.
-fn job(
-    exe: &Path,
-    library: &Path,
-    args: &TransferArgs,
-    (n, prior, first, count): (u32, bool, u64, u64),
-) -> Result<Bench> {
+fn job(jobs: &Jobs, args: &TransferArgs, (n, prior, first, count): (u32, bool, u64, u64)) -> Result<Bench> {
     let name = format!("the job of step {n}, seeds {first}..{}, {} the prior", first + count, Priors::name(prior));
-    let mut job = std::process::Command::new(exe);
-    job.args(["bench", "transfer", "--json", "--jobs", "1", "--step", &n.to_string()])
-        .args(["--scenes", &count.to_string(), "--seed", &first.to_string()])
-        .args(["--prior", Priors::name(prior), "--ranks", &args.ranks.to_string()])
-        .arg("--library")
-        .arg(library);
-    if let Some(config) = &args.config {
-        job.arg("--config").arg(config);
-    }
+    let mut job = jobs.command("transfer");
+    job.args(["--step", &n.to_string(), "--scenes", &count.to_string(), "--seed", &first.to_string()]).args([
+        "--prior",
+        Priors::name(prior),
+        "--ranks",
+        &args.ranks.to_string(),
+    ]);
     report_of(job, &name)
+}
+
+/// What every job of a benchmark shares: this program, the library and the settings.
+struct Jobs {
+    exe: PathBuf,
+    library: PathBuf,
+    config: Option<PathBuf>,
+}
+
+impl Jobs {
+    /// A bad settings file or library is refused here, once, before any job starts.
+    fn new(library: Option<&Path>, config: Option<&Path>) -> Result<Self> {
+        TransferConfig::load(config)?;
+        Ok(Self {
+            exe: std::env::current_exe().context("finding this program to start the jobs")?,
+            library: library_root(library)?,
+            config: config.map(Path::to_path_buf),
+        })
+    }
+
+    /// `lfd bench BENCH --json --jobs 1` on the library, with the settings.
+    fn command(&self, bench: &str) -> std::process::Command {
+        let mut job = std::process::Command::new(&self.exe);
+        job.args(["bench", bench, "--json", "--jobs", "1", "--library"]).arg(&self.library);
+        if let Some(config) = &self.config {
+            job.arg("--config").arg(config);
+        }
+        job
+    }
 }
 
 /// Runs the job `job` (this program with a `--json` benchmark command line), its stderr
@@ -585,22 +604,13 @@ fn knots_here(args: &KnotArgs, ropes: std::ops::Range<u64>) -> Result<Vec<serde_
 /// The trials in `args.jobs` processes of this program at once, each running `lfd bench
 /// knot` on one slice of the ropes; joined in seed order.
 fn knots_in_jobs(args: &KnotArgs) -> Result<Vec<serde_json::Value>> {
-    // A bad settings file is refused once, before any job starts.
-    TransferConfig::load(args.config.as_deref())?;
-    let library = library_root(args.library.as_deref())?;
-    let exe = std::env::current_exe().context("finding this program to start the jobs")?;
+    let jobs = Jobs::new(args.library.as_deref(), args.config.as_deref())?;
     let done = pool::in_turn(args.jobs, &slices(args.seed, args.trials, args.jobs), |&(first, count)| {
         let name = format!("the job of ropes {first}..{}", first + count);
-        let mut job = std::process::Command::new(&exe);
-        job.args(["bench", "knot", "--json", "--jobs", "1"])
-            .args(["--trials", &count.to_string(), "--seed", &first.to_string()])
-            .arg("--library")
-            .arg(&library);
+        let mut job = jobs.command("knot");
+        job.args(["--trials", &count.to_string(), "--seed", &first.to_string()]);
         if args.no_prior {
             job.arg("--no-prior");
-        }
-        if let Some(config) = &args.config {
-            job.arg("--config").arg(config);
         }
         let mut report: serde_json::Value = report_of(job, &name)?;
         match report["trials"].take() {
