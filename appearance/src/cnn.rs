@@ -190,7 +190,8 @@ impl PatchNet {
     /// batches of 256, through convolutions packed for oneDNN when libtorch has it.
     ///
     /// # Errors
-    /// [`AppearanceError::Length`] when `patches` is not `count` patches.
+    /// [`AppearanceError::Length`] when `patches` is not `count` patches,
+    /// [`AppearanceError::Inference`] when libtorch cannot hand the probabilities back.
     pub fn probabilities(&self, patches: &[u8], count: usize) -> Result<Vec<f32>, AppearanceError> {
         self.probabilities_by(Engine::Packed, patches, count)
     }
@@ -218,8 +219,8 @@ impl PatchNet {
                 Some(packed) => self.net.infer(packed, &x),
                 None => self.net.forward_t(&x, false),
             };
-            let p = logits.softmax(-1, Kind::Float);
-            out.extend(Vec::<f32>::try_from(p.flatten(0, -1)).unwrap_or_default());
+            let p = logits.softmax(-1, Kind::Float).flatten(0, -1);
+            out.extend(values(&p, format_args!("class probabilities of patches {start}..{}", start + n))?);
         }
         Ok(out)
     }
@@ -232,23 +233,43 @@ impl PatchNet {
     /// Saves the weights (safetensors) and the sidecar `<path>.json`.
     ///
     /// # Errors
-    /// [`AppearanceError::Model`] when a file cannot be written.
+    /// [`AppearanceError::Model`] when a file cannot be written. A save that fails or is
+    /// interrupted after removing the sidecar of a model already at `path` leaves weights
+    /// without a sidecar, which [`PatchNet::load`] refuses.
     pub fn save(&self, path: &Path) -> Result<(), AppearanceError> {
         let model_error = |e: String| AppearanceError::Model { path: path.to_path_buf(), message: e };
-        // Both files go to temporary names first and are renamed, the sidecar last, so a
-        // failure never leaves weights with another model's sidecar.
-        let temporary = |p: &Path| {
+        // Both files go to temporary names first. The old sidecar is moved aside before the
+        // weights are replaced (and back when they cannot be), and the new one is renamed
+        // in last: no failure leaves a model other than the old or the new, and a crash
+        // between the renames leaves weights without a sidecar, never with another's.
+        let temporary = |p: &Path, what: &str| {
             let mut name = p.as_os_str().to_os_string();
-            name.push(format!(".{}.partial.safetensors", std::process::id()));
+            name.push(format!(".{}.{what}", std::process::id()));
             PathBuf::from(name)
         };
-        let (weights, sidecar) = (temporary(path), temporary(&sidecar_path(path)));
+        let old = sidecar_path(path);
+        let (weights, sidecar, aside) =
+            (temporary(path, "partial.safetensors"), temporary(&old, "partial.safetensors"), temporary(&old, "old"));
         let result = (|| {
             self.vs.save(&weights).map_err(|e| model_error(e.to_string()))?;
             let text = serde_json::to_vec_pretty(&self.info).map_err(|e| model_error(e.to_string()))?;
             std::fs::write(&sidecar, text).map_err(|e| model_error(format!("writing the sidecar: {e}")))?;
-            std::fs::rename(&weights, path).map_err(|e| model_error(format!("renaming the weights: {e}")))?;
-            std::fs::rename(&sidecar, sidecar_path(path)).map_err(|e| model_error(format!("renaming the sidecar: {e}")))
+            let moved_aside = match std::fs::rename(&old, &aside) {
+                Ok(()) => true,
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => false,
+                Err(e) => return Err(model_error(format!("moving the old sidecar aside: {e}"))),
+            };
+            if let Err(e) = std::fs::rename(&weights, path) {
+                if moved_aside {
+                    let _ = std::fs::rename(&aside, &old);
+                }
+                return Err(model_error(format!("renaming the weights: {e}")));
+            }
+            std::fs::rename(&sidecar, &old).map_err(|e| model_error(format!("renaming the sidecar: {e}")))?;
+            if moved_aside {
+                let _ = std::fs::remove_file(&aside);
+            }
+            Ok(())
         })();
         if result.is_err() {
             let _ = std::fs::remove_file(&weights);
@@ -261,8 +282,9 @@ impl PatchNet {
     ///
     /// # Errors
     /// [`AppearanceError::Model`] for a missing, corrupted or mismatched file (another
-    /// architecture, weights for another class count than the sidecar's, or a tensor of
-    /// another type or shape), naming the tensor.
+    /// architecture, a sidecar `mean` that is not finite or a `std` that is not positive
+    /// and finite, weights for another class count than the sidecar's, or a tensor of
+    /// another type or shape), naming the entry or tensor.
     pub fn load(path: &Path) -> Result<Self, AppearanceError> {
         let model_error = |e: String| AppearanceError::Model { path: path.to_path_buf(), message: e };
         let sidecar = sidecar_path(path);
@@ -276,6 +298,16 @@ impl PatchNet {
                 info.architecture,
                 info.classes.len()
             )));
+        }
+        // The input normalisation divides by `std`: anything but a positive finite one, or
+        // a mean that is not finite, would turn every probability into NaN. (A number
+        // beyond an `f32` reads as infinite, or is refused as out of range, depending on
+        // the JSON reader's features.)
+        if let Some((i, m)) = info.mean.iter().enumerate().find(|(_, m)| !m.is_finite()) {
+            return Err(model_error(format!("sidecar: mean[{i}] = {m}; a finite number expected")));
+        }
+        if let Some((i, s)) = info.std.iter().enumerate().find(|(_, s)| !(s.is_finite() && **s > 0.0)) {
+            return Err(model_error(format!("sidecar: std[{i}] = {s}; a positive finite number expected")));
         }
         let mut model = Self::new(info.classes.clone(), info.mean, info.std, 0);
         model.info = info;
@@ -301,6 +333,12 @@ impl PatchNet {
         }
         Ok(model)
     }
+}
+
+/// The values of the one-dimensional `tensor`, or [`AppearanceError::Inference`] naming
+/// `what` when libtorch cannot copy them out.
+fn values(tensor: &Tensor, what: std::fmt::Arguments<'_>) -> Result<Vec<f32>, AppearanceError> {
+    Vec::<f32>::try_from(tensor).map_err(|e| AppearanceError::Inference { message: format!("{what}: {e}") })
 }
 
 /// `<model>.json` beside the weights.
@@ -477,6 +515,58 @@ mod tests {
         assert_eq!(input.size(), [3, 3, 64, 64]);
         let largest = (input - reference).abs().max().double_value(&[]);
         assert!(largest < 1e-6, "largest difference {largest}");
+    }
+
+    #[test]
+    fn a_tensor_that_cannot_be_read_back_is_an_error_naming_it() {
+        let err = values(&Tensor::zeros([2, 3], (Kind::Float, Device::Cpu)), format_args!("patches 0..2")).unwrap_err();
+        assert!(matches!(err, AppearanceError::Inference { .. }), "{err}");
+        assert!(err.to_string().contains("patches 0..2") && err.to_string().contains("2 dimensions"), "{err}");
+        assert_eq!(values(&Tensor::from_slice(&[0.25f32, 0.75]), format_args!("p")).unwrap(), [0.25, 0.75]);
+    }
+
+    #[test]
+    fn a_sidecar_normalisation_that_would_give_nan_is_refused_by_entry() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("model.safetensors");
+        PatchNet::new(["a", "b"].map(String::from).into(), [0.5; 3], [0.25; 3], 0).save(&path).unwrap();
+        let sidecar: serde_json::Value = serde_json::from_slice(&std::fs::read(sidecar_path(&path)).unwrap()).unwrap();
+        for (field, index, value, expected) in [
+            ("std", 1, 0.0_f64, "std[1] = 0; a positive finite number expected"),
+            ("std", 2, -0.25, "std[2] = -0.25; a positive finite number expected"),
+            ("std", 0, 1e39, "std[0] = inf; a positive finite number expected"),
+            ("mean", 2, -1e39, "mean[2] = -inf; a finite number expected"),
+        ] {
+            let mut changed = sidecar.clone();
+            changed[field][index] = serde_json::json!(value);
+            std::fs::write(sidecar_path(&path), serde_json::to_vec(&changed).unwrap()).unwrap();
+            let err = PatchNet::load(&path).unwrap_err().to_string();
+            // Beyond an f32, the JSON reader may refuse the number itself.
+            let beyond_f32 = value.abs() > f64::from(f32::MAX);
+            let refused = err.contains(expected) || (beyond_f32 && err.contains("number out of range"));
+            assert!(err.contains("model.safetensors") && refused, "{field}[{index}]: {err}");
+        }
+    }
+
+    #[test]
+    fn a_save_that_fails_over_a_model_leaves_the_old_one_as_it_was() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("model.safetensors");
+        // A directory in the weights' place makes their rename fail after both files are
+        // written and the old sidecar is moved aside.
+        std::fs::create_dir(&path).unwrap();
+        std::fs::write(path.join("keep"), b"x").unwrap();
+        std::fs::write(sidecar_path(&path), b"{}").unwrap();
+        let model = PatchNet::new(["a", "b"].map(String::from).into(), [0.5; 3], [0.25; 3], 0);
+        let err = model.save(&path).unwrap_err().to_string();
+        assert!(err.contains("renaming the weights"), "{err}");
+        assert_eq!(std::fs::read(sidecar_path(&path)).unwrap(), b"{}", "the old sidecar is back");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "temporary files left behind");
+        // Saved where nothing is in the way, the new model replaces the old whole.
+        std::fs::remove_dir_all(&path).unwrap();
+        model.save(&path).unwrap();
+        assert_eq!(PatchNet::load(&path).unwrap().info.classes, model.info.classes);
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "temporary files left behind");
     }
 
     #[test]

@@ -38,6 +38,12 @@ pub enum AppearanceError {
         /// What is wrong.
         message: String,
     },
+    /// libtorch failed while running a model.
+    #[error("inference: {message}")]
+    Inference {
+        /// What failed, and libtorch's reason.
+        message: String,
+    },
     /// A parameter is out of its range.
     #[error("{what}: {message}")]
     Parameter {

@@ -20,10 +20,17 @@ impl<'a> Image<'a> {
     /// An image over `rgb`.
     ///
     /// # Errors
+    /// [`AppearanceError::Parameter`] for a zero width or height,
     /// [`AppearanceError::Length`] when `rgb` is not `3 × width × height` bytes.
     pub fn new(width: u32, height: u32, rgb: &'a [u8]) -> Result<Self, AppearanceError> {
+        if width == 0 || height == 0 {
+            return Err(AppearanceError::Parameter {
+                what: "image size",
+                message: format!("{width}x{height}: a width and height of at least 1 pixel expected"),
+            });
+        }
         let expected = 3 * width as usize * height as usize;
-        if rgb.len() != expected || width == 0 || height == 0 {
+        if rgb.len() != expected {
             return Err(AppearanceError::Length { what: "image bytes", expected, got: rgb.len() });
         }
         Ok(Self { width, height, rgb })
@@ -77,5 +84,15 @@ mod tests {
         assert_eq!(at(2, 63, 63), [79, 69, 7], "clamped to the bottom-right pixel");
         assert!(matches!(patches(&image, &[[80, 0]]), Err(AppearanceError::PixelOutside { u: 80, .. })));
         assert!(Image::new(4, 4, &rgb[..10]).is_err());
+    }
+
+    #[test]
+    fn an_image_without_pixels_is_refused_by_its_size() {
+        for (w, h) in [(0, 480), (640, 0), (0, 0)] {
+            let err = Image::new(w, h, &[]).unwrap_err();
+            assert!(matches!(err, AppearanceError::Parameter { what: "image size", .. }), "{err}");
+            let message = err.to_string();
+            assert!(message.contains(&format!("{w}x{h}")) && message.contains("at least 1 pixel"), "{message}");
+        }
     }
 }

@@ -5,7 +5,7 @@
 // criterion's macros generate undocumented items.
 #![allow(missing_docs)]
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use lfd_registration::rpm::register_screening;
 use lfd_registration::synthetic::rope_pair;
 use lfd_registration::{Candidate, Cloud, RankParams, RpmParams, rank, register};
@@ -36,7 +36,11 @@ fn screening_fit(c: &mut Criterion) {
         b.iter(|| register_screening(x.cloud(), x.screening(), y.cloud(), y.screening(), &screening).expect("screen"));
     });
     c.bench_function("screening precompute, 150 points", |b| {
-        b.iter(|| Candidate::new(x.cloud().clone(), &params).expect("prepare"));
+        b.iter_batched(
+            || x.cloud().clone(),
+            |cloud| Candidate::new(cloud, &params).expect("prepare"),
+            BatchSize::SmallInput,
+        );
     });
 }
 

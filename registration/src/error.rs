@@ -45,7 +45,7 @@ pub enum RegistrationError {
         first: usize,
         /// Index of the second point.
         second: usize,
-        /// Their distance.
+        /// Their distance, in the units of the points given.
         distance: f64,
     },
     /// The fit is not determined by the data: the points span `rank` of the 4 affine
@@ -87,6 +87,17 @@ pub enum RegistrationError {
         /// What went wrong with it.
         error: Box<RegistrationError>,
     },
+    /// A row-major probability array does not split into one row of `classes` values per
+    /// point, or has no classes.
+    #[error("{what} probabilities: {}", probability_rows(*classes, *got))]
+    ProbabilityRows {
+        /// Which point set.
+        what: &'static str,
+        /// Classes per point.
+        classes: usize,
+        /// Values given.
+        got: usize,
+    },
     /// A probability vector is negative somewhere or sums to zero.
     #[error("{what} probabilities of point {index} are invalid: {reason}")]
     InvalidProbabilities {
@@ -97,4 +108,14 @@ pub enum RegistrationError {
         /// What is wrong.
         reason: &'static str,
     },
+}
+
+/// What [`RegistrationError::ProbabilityRows`] expected of `got` values in rows of
+/// `classes`.
+fn probability_rows(classes: usize, got: usize) -> String {
+    if classes == 0 {
+        "0 classes; at least 1 expected".into()
+    } else {
+        format!("{got} values; a multiple of {classes} values expected (one row of {classes} per point)")
+    }
 }

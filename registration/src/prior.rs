@@ -14,15 +14,12 @@ impl ClassProbabilities {
     /// sum to 1.
     ///
     /// # Errors
-    /// A row that is negative, not finite or sums to zero, or a length that is not a
-    /// multiple of `classes`.
+    /// [`RegistrationError::ProbabilityRows`] naming `what` for no classes or a length
+    /// that is not a multiple of `classes`; [`RegistrationError::InvalidProbabilities`]
+    /// for a row that is negative, not finite or sums to zero.
     pub fn new(classes: usize, mut values: Vec<f64>, what: &'static str) -> Result<Self, RegistrationError> {
         if classes == 0 || !values.len().is_multiple_of(classes) {
-            return Err(RegistrationError::LengthMismatch {
-                what: "class probabilities",
-                expected: classes * (values.len() / classes.max(1)),
-                got: values.len(),
-            });
+            return Err(RegistrationError::ProbabilityRows { what, classes, got: values.len() });
         }
         for (index, row) in values.chunks_exact_mut(classes).enumerate() {
             if row.iter().any(|v| !v.is_finite() || *v < 0.0) {
@@ -170,5 +167,17 @@ mod tests {
         // Half of 0.25^2 / 0.75 + 0.25^2 / 1.25; the empty class adds nothing.
         let expected = 0.5 * (0.0625 / 0.75 + 0.0625 / 1.25);
         assert!((chi_squared(&[0.5, 0.5, 0.0], &[0.25, 0.75, 0.0]) - expected).abs() < 1e-12);
+    }
+
+    #[test]
+    fn probabilities_that_are_not_whole_rows_are_refused_naming_the_cloud() {
+        let err = ClassProbabilities::new(3, vec![0.5; 10], "demo").unwrap_err();
+        assert_eq!(err, RegistrationError::ProbabilityRows { what: "demo", classes: 3, got: 10 });
+        assert_eq!(
+            err.to_string(),
+            "demo probabilities: 10 values; a multiple of 3 values expected (one row of 3 per point)"
+        );
+        let err = ClassProbabilities::new(0, Vec::new(), "scene").unwrap_err();
+        assert_eq!(err.to_string(), "scene probabilities: 0 classes; at least 1 expected");
     }
 }

@@ -123,8 +123,9 @@ pub struct Ranking {
 /// Ranks `sources` for `target`.
 ///
 /// # Errors
-/// [`RegistrationError::InSource`] naming the first source that failed, or invalid
-/// parameters. An empty `sources` gives [`RegistrationError::TooFewPoints`].
+/// [`RegistrationError::InSource`] naming the source of lowest index that failed (the
+/// same one whichever thread finishes first), or invalid parameters. An empty
+/// `sources` gives [`RegistrationError::TooFewPoints`].
 pub fn rank(target: &Candidate, sources: &[Candidate], params: &RankParams) -> Result<Ranking, RegistrationError> {
     let screening = params.screening();
     rank_with(
@@ -194,33 +195,40 @@ fn rank_with<'a>(
     if n == 0 {
         return Err(RegistrationError::TooFewPoints { what: "source list", got: 0, needed: 1 });
     }
-    let in_source =
-        |index: usize| move |e: RegistrationError| RegistrationError::InSource { index, error: Box::new(e) };
     // Screen every source unless every one is registered exactly anyway.
     let mut order: Vec<RankEntry> = Vec::new();
     let candidates: Vec<usize> = if exact_count(n, params) == n {
         (0..n).collect()
     } else {
-        order = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let entry = RankEntry::new(i, &screen(i).map_err(in_source(i))?, &params.exact, false);
-                observe(&entry);
-                Ok(entry)
-            })
-            .collect::<Result<Vec<_>, RegistrationError>>()?;
+        order = lowest_failure(
+            (0..n)
+                .into_par_iter()
+                .map(|i| {
+                    let result = screen(i).map(|costs| {
+                        let entry = RankEntry::new(i, &costs, &params.exact, false);
+                        observe(&entry);
+                        entry
+                    });
+                    (i, result)
+                })
+                .collect(),
+        )?;
         order.sort_by(|a, b| a.cost.total_cmp(&b.cost));
         order.drain(..exact_count(n, params)).map(|e| e.source).collect()
     };
-    let mut exact = candidates
-        .par_iter()
-        .map(|&i| {
-            let reg = register(cloud(i), &target.cloud, &params.exact).map_err(in_source(i))?;
-            let entry = RankEntry::new(i, &reg.costs(), &params.exact, true);
-            observe(&entry);
-            Ok((entry, reg))
-        })
-        .collect::<Result<Vec<_>, RegistrationError>>()?;
+    let mut exact = lowest_failure(
+        candidates
+            .par_iter()
+            .map(|&i| {
+                let result = register(cloud(i), &target.cloud, &params.exact).map(|reg| {
+                    let entry = RankEntry::new(i, &reg.costs(), &params.exact, true);
+                    observe(&entry);
+                    (entry, reg)
+                });
+                (i, result)
+            })
+            .collect(),
+    )?;
     exact.sort_by(|a, b| a.0.cost.total_cmp(&b.0.cost));
     let mut exact = exact.into_iter();
     let (first, best) =
@@ -229,4 +237,64 @@ fn rank_with<'a>(
     entries.extend(exact.map(|(e, _)| e));
     entries.append(&mut order);
     Ok(Ranking { entries, best })
+}
+
+/// The values of `results` (source index, its result), in order, or the error of the
+/// failed source of lowest index as [`RegistrationError::InSource`]: the same error
+/// whichever thread finished first.
+fn lowest_failure<T>(results: Vec<(usize, Result<T, RegistrationError>)>) -> Result<Vec<T>, RegistrationError> {
+    let mut values = Vec::with_capacity(results.len());
+    let mut failure: Option<(usize, RegistrationError)> = None;
+    for (index, result) in results {
+        match result {
+            Ok(value) => values.push(value),
+            Err(error) if failure.as_ref().is_none_or(|(lowest, _)| index < *lowest) => failure = Some((index, error)),
+            Err(_) => {}
+        }
+    }
+    match failure {
+        Some((index, error)) => Err(RegistrationError::InSource { index, error: Box::new(error) }),
+        None => Ok(values),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_ranking_reports_the_failed_source_of_lowest_index_not_the_first_to_fail() {
+        let points: Vec<[f64; 3]> = (0..12)
+            .map(|i| {
+                let t = f64::from(i) * 0.37;
+                [t.sin(), (1.3 * t).cos(), (0.7 * t).sin() * 0.3]
+            })
+            .collect();
+        let params = RankParams::default();
+        let target = Candidate::new(Cloud::new(&points, None, "target").unwrap(), &params).unwrap();
+        let cloud = target.cloud().clone();
+        // Sources 2 and 7 fail; 2 takes its time, so that 7 fails first on another thread.
+        let screen = |i: usize| {
+            if i == 2 {
+                std::thread::sleep(std::time::Duration::from_millis(200));
+            }
+            if i == 2 || i == 7 {
+                return Err(RegistrationError::InvalidParameter {
+                    name: "test",
+                    value: i as f64,
+                    expected: "no failure",
+                });
+            }
+            Ok(RegistrationCosts {
+                bending_forward: i as f64,
+                bending_backward: None,
+                appearance: None,
+                histogram: None,
+            })
+        };
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(4).build().unwrap();
+        let err = pool.install(|| rank_with(&target, 10, |_| &cloud, screen, &params, &|_| {})).unwrap_err();
+        assert!(matches!(err, RegistrationError::InSource { index: 2, .. }), "{err}");
+        assert!(err.to_string().starts_with("source 2: parameter test = 2"), "{err}");
+    }
 }

@@ -32,6 +32,8 @@ const CORRESPONDENCE_FLOOR: f64 = 1e-9;
 #[derive(Debug, Clone, PartialEq)]
 pub struct RpmParams {
     /// Annealing iterations (20 for selection and transfer; 10 for the ranking pass).
+    /// A single iteration is the annealing's last level: it runs at `bend_final` and
+    /// `radius_final`.
     pub iterations: usize,
     /// Bending coefficient at the first iteration (0.1), log-spaced down to...
     pub bend_init: f64,
@@ -142,25 +144,29 @@ impl RpmParams {
         Regularization { bend: self.bend_final, rot: self.rot }.validate()
     }
 
-    /// Bending coefficients of the annealing schedule, log-spaced, ends included.
+    /// Bending coefficients of the annealing schedule, log-spaced, ends included
+    /// (`[bend_final]` for one iteration).
     #[must_use]
     pub fn bends(&self) -> Vec<f64> {
         log_space(self.bend_init, self.bend_final, self.iterations)
     }
 
-    /// Correspondence radii of the annealing schedule, log-spaced, ends included.
+    /// Correspondence radii of the annealing schedule, log-spaced, ends included
+    /// (`[radius_final]` for one iteration).
     #[must_use]
     pub fn radii(&self) -> Vec<f64> {
         log_space(self.radius_init, self.radius_final, self.iterations)
     }
 }
 
-/// `n` values from `a` to `b` evenly spaced in log scale (numpy's `geomspace`).
+/// `n` values from `a` to `b` evenly spaced in log scale (numpy's `geomspace`), except
+/// that a single value is `b`, where numpy's is `a`: a schedule of one level is its
+/// last.
 #[must_use]
 pub(crate) fn log_space(a: f64, b: f64, n: usize) -> Vec<f64> {
     match n {
         0 => Vec::new(),
-        1 => vec![a],
+        1 => vec![b],
         _ => (0..n).map(|k| a * (b / a).powf(k as f64 / (n - 1) as f64)).collect(),
     }
 }
@@ -201,7 +207,14 @@ impl Cloud {
 
         let frame = UnitBox::of(points, what)?;
         let normalized = frame.apply_all(points);
-        let basis = TpsBasis::new(&normalized, what)?;
+        // The basis sees the unit box: a distance it reports is scaled back to the units
+        // of `points`.
+        let basis = TpsBasis::new(&normalized, what).map_err(|e| match e {
+            RegistrationError::DuplicatePoints { what, first, second, distance } => {
+                RegistrationError::DuplicatePoints { what, first, second, distance: distance * frame.scale }
+            }
+            e => e,
+        })?;
         Ok(Self { points: points.to_vec(), labels, frame, median: median(&normalized), normalized, basis })
     }
 
@@ -393,7 +406,9 @@ impl RegistrationCosts {
 /// for the bases of `source` and `target`.
 ///
 /// # Errors
-/// As [`register`].
+/// As [`register`]; [`RegistrationError::InvalidParameter`] naming the parameter of
+/// `params` (`iterations`, `bend_init`, `bend_final`, `rot[k]`) that differs from the
+/// one the factorisations were built for, or factorisations of another point count.
 pub fn register_screening(
     source: &Cloud,
     source_levels: &Screening,
@@ -403,11 +418,13 @@ pub fn register_screening(
 ) -> Result<RegistrationCosts, RegistrationError> {
     params.validate()?;
     let bends = params.bends();
-    if !(source_levels.is_built_for(&bends, params.rot) && target_levels.is_built_for(&bends, params.rot)) {
+    if let Some((name, value)) =
+        source_levels.mismatch(&bends, params.rot).or_else(|| target_levels.mismatch(&bends, params.rot))
+    {
         return Err(RegistrationError::InvalidParameter {
-            name: "iterations",
-            value: params.iterations as f64,
-            expected: "the schedule (iterations, bend_init, bend_final, rot) the screening factorisations were built for",
+            name,
+            value,
+            expected: "the value the screening factorisations were built for",
         });
     }
     for (levels, cloud) in [(source_levels, source), (target_levels, target)] {
@@ -609,4 +626,69 @@ fn anneal<T: Real>(
         residual: weighted_rms(&x_warped, &t_n, &w_n),
         residual_backward: g.is_some().then(|| weighted_rms(&y_warped, &t_m, &w_m)),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `n` points in general position, within a box of side about `size`.
+    fn spiral(n: usize, size: f64) -> Vec<Point> {
+        (0..n)
+            .map(|i| {
+                let t = i as f64 * 0.37;
+                [size * t.sin(), size * (1.3 * t).cos(), size * (0.7 * t).sin() * 0.3]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn one_iteration_runs_at_the_final_values() {
+        let params = RpmParams { iterations: 1, ..RpmParams::default() };
+        assert_eq!(params.bends(), [params.bend_final]);
+        assert_eq!(params.radii(), [params.radius_final]);
+        let two = RpmParams { iterations: 2, ..params };
+        assert_eq!(two.bends(), [two.bend_init, two.bend_final]);
+        assert_eq!(two.radii(), [two.radius_init, two.radius_final]);
+    }
+
+    #[test]
+    fn coinciding_points_are_reported_at_their_distance_in_the_cloud_s_units() {
+        let mut points = spiral(12, 10.0);
+        points.push([points[3][0] + 1e-9, points[3][1], points[3][2]]);
+        let err = Cloud::new(&points, None, "demo").unwrap_err();
+        let RegistrationError::DuplicatePoints { first: 3, second: 12, distance, .. } = err else {
+            panic!("{err}");
+        };
+        assert!((distance - 1e-9).abs() < 1e-12, "{err}");
+        assert!(err.to_string().contains("distance 1.000e-9"), "{err}");
+    }
+
+    #[test]
+    fn screening_levels_of_another_schedule_are_refused_naming_the_parameter() {
+        let cloud = Cloud::new(&spiral(12, 1.0), None, "cloud").unwrap();
+        let params = RpmParams { iterations: 4, ..RpmParams::default() };
+        let levels = Screening::new(&cloud.basis, &params.bends(), params.rot).unwrap();
+        assert!(register_screening(&cloud, &levels, &cloud, &levels, &params).is_ok());
+        let mut rot = params.rot;
+        rot[2] = 0.5;
+        for (other, name, value) in [
+            (RpmParams { iterations: 5, ..params.clone() }, "iterations", 5.0),
+            (RpmParams { bend_init: 0.2, ..params.clone() }, "bend_init", 0.2),
+            (RpmParams { bend_final: 0.002, ..params.clone() }, "bend_final", 0.002),
+            (RpmParams { rot, ..params.clone() }, "rot[2]", 0.5),
+        ] {
+            let err = register_screening(&cloud, &levels, &cloud, &levels, &other).unwrap_err();
+            assert!(matches!(err, RegistrationError::InvalidParameter { name: n, .. } if n == name), "{err}");
+            assert!(err.to_string().starts_with(&format!("parameter {name} = {value} is invalid")), "{err}");
+        }
+        // One level is the last: its bend is `bend_final`, and `bend_init` is not used.
+        let one = RpmParams { iterations: 1, ..params };
+        let single = Screening::new(&cloud.basis, &one.bends(), one.rot).unwrap();
+        let unused = RpmParams { bend_init: 0.5, ..one.clone() };
+        assert!(register_screening(&cloud, &single, &cloud, &single, &unused).is_ok());
+        let other = RpmParams { bend_final: 0.002, ..one };
+        let err = register_screening(&cloud, &single, &cloud, &single, &other).unwrap_err();
+        assert!(matches!(err, RegistrationError::InvalidParameter { name: "bend_final", .. }), "{err}");
+    }
 }

@@ -166,13 +166,32 @@ impl Screening {
         self.points
     }
 
-    /// Whether these factorisations are those of the schedule `bends` and penalty `rot`.
+    /// The first parameter of the schedule `bends` and penalty `rot` that these
+    /// factorisations were not built for, with its value in `bends` or `rot`:
+    /// `iterations` (the number of levels), `bend_init` (the first level, of two or
+    /// more), `bend_final` (the last), `bends` (a level between), or `rot[k]`; `None`
+    /// when they were built for both.
     #[must_use]
-    pub fn is_built_for(&self, bends: &[f64], rot: [f64; 3]) -> bool {
+    pub fn mismatch(&self, bends: &[f64], rot: [f64; 3]) -> Option<(&'static str, f64)> {
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(b.abs());
-        self.levels.len() == bends.len()
-            && self.levels.iter().zip(bends).all(|(l, &b)| close(l.bend, b))
-            && self.rot.iter().zip(rot).all(|(&a, b)| close(a, b))
+        let n = bends.len();
+        if self.levels.len() != n {
+            return Some(("iterations", n as f64));
+        }
+        let differs = |k: usize| !close(self.levels[k].bend, bends[k]);
+        let level = match n {
+            0 => None,
+            1 => differs(0).then_some(("bend_final", 0)),
+            _ => [("bend_init", 0), ("bend_final", n - 1)]
+                .into_iter()
+                .chain((1..n - 1).map(|k| ("bends", k)))
+                .find(|&(_, k)| differs(k)),
+        };
+        if let Some((name, k)) = level {
+            return Some((name, bends[k]));
+        }
+        let k = self.rot.iter().zip(rot).position(|(&a, b)| !close(a, b))?;
+        Some((["rot[0]", "rot[1]", "rot[2]"][k], rot[k]))
     }
 
     /// The unweighted fit at `level` to `work.targets`; writes `f(x_i)` to `warped`.
