@@ -60,6 +60,15 @@ pub enum DemoError {
         /// The library's directory.
         library: PathBuf,
     },
+    /// A scripted recording cut short, its outcome never judged: not a demo to recover
+    /// (the scripted run that made it performs it again).
+    #[error(
+        "{path}: a scripted recording cut short before its outcome was judged is not recovered; running the script again replaces it"
+    )]
+    Unjudged {
+        /// The partial file.
+        path: PathBuf,
+    },
     /// A partial demo is still being recorded by a live writer.
     #[error("{path}: still being recorded by another process")]
     Busy {

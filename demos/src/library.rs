@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::DemoError;
 use crate::format::{self, METADATA_NAME};
 use crate::model::{DemoInfo, Scene, check_name};
-use crate::read::{Recovered, recover, scripted_or_nothing};
+use crate::read::{Recovered, metadata_error, recover_as, scripted_or_nothing};
 use crate::write::{ArmSpec, DemoWriter, PARTIAL_SUFFIX};
 
 /// The index file's name.
@@ -312,13 +312,17 @@ impl Library {
         Ok(to)
     }
 
-    /// Recovers every recording cut short; finished demos are not touched.
+    /// Recovers every recording cut short ([`crate::read::recover`]), or says why it
+    /// cannot; finished demos are not touched. A scripted recording is not one to recover
+    /// (its outcome was never judged): it is left as it is, for the scripted run to
+    /// perform again ([`Library::discard_unfinished_scripted`]), and reported as
+    /// [`DemoError::Unjudged`].
     #[must_use]
     pub fn recover_all(&self) -> Vec<(PathBuf, Result<Recovered, DemoError>)> {
         self.partial_files()
             .into_iter()
             .map(|p| {
-                let r = recover(&p);
+                let r = recover_as(&p, false);
                 (p, r)
             })
             .collect()
@@ -350,12 +354,12 @@ fn stat(path: &Path) -> std::io::Result<(u64, u128)> {
 /// decoding), so that indexing is fast.
 fn read_entry(path: &Path) -> Result<(DemoInfo, u64, u64), DemoError> {
     let bytes = std::fs::read(path).map_err(DemoError::io(path, "reading the demo"))?;
-    if !summary_intact(&bytes) {
+    let Some(summary_start) = intact_summary_start(&bytes) else {
         return Err(DemoError::corrupt(
             path,
             "the summary section is missing or fails its CRC: the file is damaged or unfinished",
         ));
-    }
+    };
     let summary = mcap::Summary::read(&bytes)
         .map_err(|e| DemoError::corrupt(path, format!("summary: {e}")))?
         .ok_or_else(|| DemoError::corrupt(path, "no summary: the file is not finished"))?;
@@ -365,15 +369,24 @@ fn read_entry(path: &Path) -> Result<(DemoInfo, u64, u64), DemoError> {
         .iter()
         .rfind(|m| m.name == METADATA_NAME)
         .ok_or_else(|| DemoError::corrupt(path, format!("no `{METADATA_NAME}` metadata: not an lfd demo")))?;
+    // The reader slices where the index points without checking it: the record must lie
+    // in the data section, after the magic and before the summary.
+    let inside = index.offset >= MAGIC_LEN
+        && index.offset.checked_add(index.length).is_some_and(|end| end <= summary_start as u64);
+    if !inside {
+        return Err(DemoError::corrupt(
+            path,
+            format!(
+                "the `{METADATA_NAME}` metadata index points at {} bytes from offset {}, outside the data section \
+                 (bytes {MAGIC_LEN} to {summary_start})",
+                index.length, index.offset
+            ),
+        ));
+    }
     let metadata =
         mcap::read::metadata(&bytes, index).map_err(|e| DemoError::corrupt(path, format!("metadata: {e}")))?;
-    let info = format::info_from_metadata(&metadata.metadata).map_err(|(field, message)| {
-        if field == "format_version" {
-            DemoError::Version { path: path.to_path_buf(), found: message, supported: crate::model::FORMAT_VERSION }
-        } else {
-            DemoError::corrupt(path, format!("metadata `{field}`: {message}"))
-        }
-    })?;
+    let info = format::info_from_metadata(&metadata.metadata)
+        .map_err(|(field, message)| metadata_error(path, &field, &message))?;
     if file_id(path).as_deref() != Some(info.id.as_str()) {
         return Err(DemoError::corrupt(path, format!("the file's name does not match its id `{}`", info.id)));
     }
@@ -382,20 +395,25 @@ fn read_entry(path: &Path) -> Result<(DemoInfo, u64, u64), DemoError> {
     Ok((info, duration_ns, stats.message_count))
 }
 
-/// Whether the file ends with a footer whose summary CRC matches the summary bytes; the
-/// summary is parsed only then, since its parser trusts the length fields it reads.
-fn summary_intact(bytes: &[u8]) -> bool {
+/// The length of the MCAP magic that opens and closes a file.
+const MAGIC_LEN: u64 = 8;
+
+/// Where the summary starts, when the file ends with a footer whose summary CRC matches
+/// the summary bytes; the summary is parsed only then, since its parser trusts the length
+/// fields it reads.
+fn intact_summary_start(bytes: &[u8]) -> Option<usize> {
     // ... summary | footer: opcode, length (20), summary_start, summary_offset_start, crc | magic
-    const MAGIC: usize = 8;
+    const MAGIC: usize = MAGIC_LEN as usize;
     const FOOTER: usize = 1 + 8 + 20;
-    let Some(footer_at) = bytes.len().checked_sub(MAGIC + FOOTER) else { return false };
+    let footer_at = bytes.len().checked_sub(MAGIC + FOOTER)?;
     let footer = &bytes[footer_at..bytes.len() - MAGIC];
     let u64_at = |o: usize| u64::from_le_bytes(footer[o..o + 8].try_into().unwrap_or_default());
     let crc_at = FOOTER - 4;
     let stored = u32::from_le_bytes(footer[crc_at..crc_at + 4].try_into().unwrap_or_default());
-    let Ok(start) = usize::try_from(u64_at(9)) else { return false };
-    footer[0] == mcap::records::op::FOOTER
+    let start = usize::try_from(u64_at(9)).ok()?;
+    (footer[0] == mcap::records::op::FOOTER
         && start > 0
         && start <= footer_at
-        && stored == crc32fast::hash(&bytes[start..footer_at + crc_at])
+        && stored == crc32fast::hash(&bytes[start..footer_at + crc_at]))
+    .then_some(start)
 }

@@ -203,19 +203,23 @@ pub fn read_demo_bytes(bytes: &[u8], path: &Path) -> Result<Demo, DemoError> {
     Ok(demo)
 }
 
+/// What is wrong with the metadata of the demo file `path`, as
+/// [`format::info_from_metadata`] names it: [`DemoError::Version`] for another format
+/// version, [`DemoError::Corrupt`] naming the field otherwise.
+pub(crate) fn metadata_error(path: &Path, field: &str, message: &str) -> DemoError {
+    if field == "format_version" {
+        DemoError::Version { path: path.to_path_buf(), found: message.to_owned(), supported: FORMAT_VERSION }
+    } else {
+        DemoError::corrupt(path, format!("metadata `{field}`: {message}"))
+    }
+}
+
 /// The demo's model from scanned records. `partial` accepts arms whose last sample lost
 /// one of its two messages (cut between them), dropping that sample.
 fn assemble(scan: &Scan, path: &Path, partial: bool) -> Result<Demo, DemoError> {
     let info = match &scan.info {
         None => return Err(DemoError::corrupt(path, format!("no `{METADATA_NAME}` metadata record: not an lfd demo"))),
-        Some(Err((field, found))) if field == "format_version" => {
-            return Err(DemoError::Version {
-                path: path.to_path_buf(),
-                found: found.clone(),
-                supported: FORMAT_VERSION,
-            });
-        }
-        Some(Err((field, message))) => return Err(DemoError::corrupt(path, format!("metadata `{field}`: {message}"))),
+        Some(Err((field, message))) => return Err(metadata_error(path, field, message)),
         Some(Ok(info)) => info.clone(),
     };
     let by_topic = |topic: &str| scan.channels.iter().find(|(_, c)| c.topic == topic).map(|(id, c)| (*id, c));
@@ -352,13 +356,23 @@ pub struct Recovered {
 }
 
 /// Turns a partial recording (`<id>.mcap.partial`) into the demo `<id>.mcap` (the id its
-/// metadata gives) from every complete chunk, then removes the partial file. A finished demo is never touched, and
-/// a recording whose writer is still alive (its lock held) is left alone.
+/// metadata gives) from every complete chunk, then removes the partial file. A finished
+/// demo is never touched, and a recording whose writer is still alive (its lock held) is
+/// left alone. A recording whose demo is there already, written by a recovery of it that
+/// stopped before it removed the partial file (the demo it writes, to the last sample and
+/// mark), is only removed. [`crate::Library::recover_all`] leaves scripted recordings alone; this
+/// recovers any.
 ///
 /// # Errors
-/// [`DemoError::Busy`] for a live recording, [`DemoError::Exists`] when the finished demo
-/// is there already, [`DemoError::Corrupt`] when not even the scene survived.
+/// [`DemoError::Busy`] for a live recording, [`DemoError::Exists`] when another demo of
+/// that id is there already, [`DemoError::Corrupt`] when not even the scene survived.
 pub fn recover(partial: &Path) -> Result<Recovered, DemoError> {
+    recover_as(partial, true)
+}
+
+/// [`recover`], refusing a scripted recording ([`DemoError::Unjudged`]) unless
+/// `scripted_too`; the partial file is left as it is then.
+pub(crate) fn recover_as(partial: &Path, scripted_too: bool) -> Result<Recovered, DemoError> {
     let file = std::fs::File::options()
         .read(true)
         .write(true)
@@ -376,22 +390,36 @@ pub fn recover(partial: &Path) -> Result<Recovered, DemoError> {
     }
     let bytes = std::fs::read(partial).map_err(DemoError::io(partial, "reading the recording"))?;
     let demo = read_partial_bytes(&bytes, partial)?;
+    if !scripted_too && demo.info.source == crate::model::Source::Scripted {
+        return Err(DemoError::Unjudged { path: partial.to_path_buf() });
+    }
     // The demo is named by its own id, beside the recording.
     let path = partial.with_file_name(format!("{}.mcap", demo.info.id));
-    if path.exists() {
-        return Err(DemoError::Exists { path });
-    }
     let samples = demo.arms.iter().map(|a| a.samples.len()).sum();
     let mut info = demo.info.clone();
     let note = format!("recovered from an unfinished recording ({samples} samples)");
     info.notes = if info.notes.is_empty() { note } else { format!("{}; {note}", info.notes) };
-    let specs: Vec<ArmSpec> =
-        demo.arms.iter().map(|a| ArmSpec { arm: a.arm.clone(), joint_names: a.joint_names.clone() }).collect();
     // The rewrite goes through the ordinary writer, recording to a scratch name that
     // `recover` never picks up; a stale one from an interrupted recovery is replaced.
     let mut scratch = path.clone().into_os_string();
     scratch.push(".recovering");
     let scratch = PathBuf::from(scratch);
+    if path.exists() {
+        if !is_recovered(&path, &info, &demo) {
+            return Err(DemoError::Exists { path });
+        }
+        // Recovered already by a recovery stopped before the recording went: it goes now,
+        // and so does the scratch name when that recovery left it too.
+        drop(file);
+        if same_file(&scratch, &path) {
+            let _ = std::fs::remove_file(&scratch);
+        }
+        std::fs::remove_file(partial).map_err(DemoError::io(partial, "removing the recovered recording"))?;
+        crate::write::sync_dir(partial)?;
+        return Ok(Recovered { path, samples });
+    }
+    let specs: Vec<ArmSpec> =
+        demo.arms.iter().map(|a| ArmSpec { arm: a.arm.clone(), joint_names: a.joint_names.clone() }).collect();
     let _ = std::fs::remove_file(&scratch);
     let mut writer = DemoWriter::create_with(&path, scratch, info, demo.scene.clone(), &specs)?;
     for arm in &demo.arms {
@@ -407,6 +435,13 @@ pub fn recover(partial: &Path) -> Result<Recovered, DemoError> {
     std::fs::remove_file(partial).map_err(DemoError::io(partial, "removing the recovered recording"))?;
     crate::write::sync_dir(&path)?;
     Ok(Recovered { path: rewritten, samples })
+}
+
+/// Whether the demo file `path` is what recovering the recording of `demo` writes: its
+/// `info` (the recording's, noted as recovered) and every sample and mark of `demo`, so
+/// that the recording holds nothing more.
+fn is_recovered(path: &Path, info: &DemoInfo, demo: &Demo) -> bool {
+    read_demo(path).is_ok_and(|d| d.info == *info && d.arms == demo.arms && d.marks == demo.marks)
 }
 
 /// The finished demo's path of the recording `partial` (`<id>.mcap.partial` ->

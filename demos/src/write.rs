@@ -165,13 +165,7 @@ impl DemoWriter {
         } else {
             // Linked under the new name, amended on disk, then unlinked from the old: until
             // the last step the old name still holds the recording as it was.
-            std::fs::hard_link(&self.partial, &partial).map_err(|e| {
-                if e.kind() == std::io::ErrorKind::AlreadyExists {
-                    DemoError::Exists { path: partial.clone() }
-                } else {
-                    DemoError::Io { path: partial.clone(), action: "moving the recording", source: e }
-                }
-            })?;
+            link_new(&self.partial, &partial, "moving the recording")?;
             let moved = sync_dir(&partial)
                 .and_then(|()| self.send(Command::Amend(info.clone())))
                 .and_then(|()| self.flush())
@@ -264,13 +258,7 @@ impl DemoWriter {
                 });
             }
         };
-        std::fs::hard_link(&self.partial, &self.path).map_err(|e| {
-            if e.kind() == std::io::ErrorKind::AlreadyExists {
-                DemoError::Exists { path: self.path.clone() }
-            } else {
-                DemoError::Io { path: self.path.clone(), action: "linking the finished demo", source: e }
-            }
-        })?;
+        link_new(&self.partial, &self.path, "linking the finished demo")?;
         std::fs::remove_file(&self.partial).map_err(DemoError::io(&self.partial, "removing the partial name"))?;
         drop(file);
         sync_dir(&self.path)?;
@@ -317,6 +305,21 @@ pub(crate) fn lock_recording(file: &File, path: &Path) -> Result<(), DemoError> 
         std::fs::TryLockError::WouldBlock => DemoError::Busy { path: path.to_path_buf() },
         std::fs::TryLockError::Error(source) => {
             DemoError::Io { path: path.to_path_buf(), action: "locking the recording", source }
+        }
+    })
+}
+
+/// Links `from` as `to`, which must not exist (a link never replaces a file).
+///
+/// # Errors
+/// [`DemoError::Exists`] when `to` exists, [`DemoError::Io`] naming `to` and `action`
+/// otherwise.
+fn link_new(from: &Path, to: &Path, action: &'static str) -> Result<(), DemoError> {
+    std::fs::hard_link(from, to).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::AlreadyExists {
+            DemoError::Exists { path: to.to_path_buf() }
+        } else {
+            DemoError::Io { path: to.to_path_buf(), action, source: e }
         }
     })
 }

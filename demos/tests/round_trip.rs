@@ -440,3 +440,139 @@ fn an_unfinished_scripted_recording_is_discarded_to_be_performed_again_and_no_ot
     assert!(!library.discard_unfinished_scripted(&teleop.info.task, &teleop.info.step, &teleop.info.id).unwrap());
     assert_eq!(library.partial_files().len(), 1);
 }
+
+#[test]
+fn recovering_the_library_leaves_a_scripted_recording_cut_short_and_says_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let library = Library::new(dir.path());
+    let scripted = common::demo(13, 8, 6, 10, 0, 5);
+    let teleop = lfd_demos::Demo {
+        info: lfd_demos::DemoInfo { id: "demo-14".into(), source: lfd_demos::Source::Teleop, ..scripted.info.clone() },
+        ..scripted.clone()
+    };
+    for demo in [&scripted, &teleop] {
+        let mut w = library.record(demo.info.clone(), demo.scene.clone(), &common::specs(demo)).unwrap();
+        for s in &demo.arms[0].samples {
+            w.push("left", s.clone()).unwrap();
+        }
+        w.flush().unwrap();
+    }
+    let partial = dir.path().join("rope-overhand/1/demo-13.mcap.partial");
+    let recording = std::fs::read(&partial).unwrap();
+    let results = library.recover_all();
+    assert_eq!(results.len(), 2);
+    for (from, result) in &results {
+        match result {
+            Err(e @ DemoError::Unjudged { path }) => {
+                assert_eq!((from, path), (&partial, &partial));
+                assert!(e.to_string().contains("demo-13.mcap.partial"), "{e}");
+            }
+            Ok(r) => assert_eq!(
+                (r.path.as_path(), r.samples),
+                (dir.path().join("rope-overhand/1/demo-14.mcap").as_path(), 5)
+            ),
+            Err(e) => panic!("{}: {e}", from.display()),
+        }
+    }
+    // Left as it was, for the scripted run to perform again.
+    assert_eq!(std::fs::read(&partial).unwrap(), recording);
+    assert_eq!(library.finished("demo-13"), None);
+}
+
+#[test]
+fn a_recovery_stopped_before_it_removed_the_recording_ends_on_the_next_try() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = common::demo(15, 8, 6, 10, 0, 12);
+    let mut w = DemoWriter::create(
+        &dir.path().join("demo-15.mcap"),
+        demo.info.clone(),
+        demo.scene.clone(),
+        &common::specs(&demo),
+    )
+    .unwrap();
+    for s in &demo.arms[0].samples[..8] {
+        w.push("left", s.clone()).unwrap();
+    }
+    w.mark(demo.arms[0].samples[3].time_ns, "reach").unwrap();
+    drop(w);
+    let partial = dir.path().join("demo-15.mcap.partial");
+    let recording = std::fs::read(&partial).unwrap();
+    let first = recover(&partial).unwrap();
+    let recovered = std::fs::read(&first.path).unwrap();
+    // As if killed between finishing the demo and removing the recording.
+    std::fs::write(&partial, &recording).unwrap();
+    let again = recover(&partial).unwrap();
+    assert_eq!((again.path.as_path(), again.samples), (first.path.as_path(), 8));
+    assert!(!partial.exists());
+    assert_eq!(std::fs::read(&first.path).unwrap(), recovered);
+    // A demo of that id that no recovery of this recording wrote (another start, fewer
+    // samples, or the very samples finished by the recorder) is never taken for it: the
+    // recording stays.
+    let mut finished = read_demo(&first.path).unwrap();
+    finished.info.notes.clone_from(&demo.info.notes);
+    let mut later = finished.clone();
+    later.info.created_unix_ns += 1;
+    let mut shorter = finished.clone();
+    shorter.arms[0].samples.truncate(7);
+    for (k, other) in [finished, later, shorter].iter().enumerate() {
+        let sub = dir.path().join(k.to_string());
+        std::fs::create_dir(&sub).unwrap();
+        let mut w = DemoWriter::create(
+            &sub.join("demo-15.mcap"),
+            other.info.clone(),
+            other.scene.clone(),
+            &common::specs(other),
+        )
+        .unwrap();
+        for s in &other.arms[0].samples {
+            w.push("left", s.clone()).unwrap();
+        }
+        for m in &other.marks {
+            w.mark(m.time_ns, &m.label).unwrap();
+        }
+        w.finish().unwrap();
+        std::fs::write(sub.join("demo-15.mcap.partial"), &recording).unwrap();
+        let err = recover(&sub.join("demo-15.mcap.partial")).unwrap_err();
+        assert!(matches!(err, DemoError::Exists { .. }), "{err}");
+        assert_eq!(std::fs::read(sub.join("demo-15.mcap.partial")).unwrap(), recording);
+    }
+}
+
+/// `bytes` of a finished demo with its metadata index's offset set to `offset`, and the
+/// summary's CRC made to match.
+fn with_metadata_offset(bytes: &[u8], offset: u64) -> Vec<u8> {
+    let mut out = bytes.to_vec();
+    // ... summary | footer: opcode, length, summary_start, summary_offset_start, crc | magic
+    let footer_at = out.len() - 8 - 29;
+    let u64_at = |b: &[u8], at: usize| u64::from_le_bytes(b[at..at + 8].try_into().expect("8 bytes"));
+    let summary_start = u64_at(&out, footer_at + 9) as usize;
+    let mut at = summary_start;
+    while out[at] != mcap::records::op::METADATA_INDEX {
+        at += 9 + u64_at(&out, at + 1) as usize;
+        assert!(at < footer_at, "no metadata index in the summary");
+    }
+    out[at + 9..at + 17].copy_from_slice(&offset.to_le_bytes());
+    let crc = crc32fast::hash(&out[summary_start..footer_at + 25]);
+    out[footer_at + 25..footer_at + 29].copy_from_slice(&crc.to_le_bytes());
+    out
+}
+
+#[test]
+fn a_metadata_index_pointing_outside_the_data_section_is_reported_not_followed() {
+    let dir = tempfile::tempdir().unwrap();
+    let library = Library::new(dir.path());
+    let demo = common::demo(16, 8, 6, 10, 0, 5);
+    let path = library.record(demo.info.clone(), demo.scene.clone(), &common::specs(&demo)).unwrap().finish().unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let summary_start = u64::from_le_bytes(bytes[bytes.len() - 28..bytes.len() - 20].try_into().unwrap());
+    // An offset whose end overflows, one in the summary, one past the end of the file.
+    for offset in [u64::MAX - 3, summary_start, bytes.len() as u64 + 100] {
+        std::fs::write(&path, with_metadata_offset(&bytes, offset)).unwrap();
+        let (entries, unreadable) = library.entries();
+        assert!(entries.is_empty(), "offset {offset}");
+        assert_eq!(unreadable.len(), 1, "offset {offset}");
+        let err = &unreadable[0].error;
+        assert!(matches!(err, DemoError::Corrupt { .. }), "offset {offset}: {err}");
+        assert!(err.to_string().contains("demo-16.mcap") && err.to_string().contains("metadata index"), "{err}");
+    }
+}

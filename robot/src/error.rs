@@ -4,6 +4,8 @@ use std::path::PathBuf;
 
 use thiserror::Error;
 
+use crate::pr2::Arm;
+
 /// What can go wrong with the robot model, its kinematics, the simulator or a scene.
 ///
 /// Every variant carries the numbers a user needs to see what was wrong.
@@ -135,6 +137,23 @@ pub enum RobotError {
         position: [f64; 3],
         /// The largest joint change.
         jump_rad: f64,
+    },
+    /// A waypoint of an arm's joint trajectory cannot be played: out of the arm's limits,
+    /// not finite, or not one value per joint.
+    #[error(
+        "the {arm} arm's trajectory, waypoint {index}{}: {reason}",
+        time_secs.map_or_else(String::new, |t| format!(" at {t:.3} s"))
+    )]
+    TrajectoryWaypoint {
+        /// The arm.
+        arm: Arm,
+        /// The waypoint's index in the trajectory.
+        index: usize,
+        /// The waypoint's time, seconds from the start (`None` when the trajectory has
+        /// no time for it).
+        time_secs: Option<f64>,
+        /// What is wrong with it.
+        reason: String,
     },
     /// The Python environment the simulator needs is missing or broken.
     #[error("{message}")]

@@ -39,7 +39,8 @@ pub struct Joint {
     pub previous_from_joint: Isometry3<f64>,
     /// Position limits; `None` for continuous joints.
     pub limits: Option<Limits>,
-    /// Speed limit, rad/s or m/s.
+    /// Speed limit, rad/s or m/s: positive and finite ([`RobotModel::chain`] refuses a
+    /// joint without one).
     pub velocity_limit: f64,
 }
 
@@ -137,6 +138,8 @@ pub struct RobotModel {
     /// Joints of types urdf-rs does not know (`screw`), read as fixed; a chain through one
     /// is refused.
     unsupported: Vec<(String, String)>,
+    /// The text with those joints rewritten as fixed, when it has any.
+    rewritten: Option<String>,
 }
 
 impl RobotModel {
@@ -158,7 +161,22 @@ impl RobotModel {
         let (text, unsupported) = fix_unknown_joint_types(text);
         let urdf = urdf_rs::read_from_string(&text)
             .map_err(|e| RobotError::Urdf { path: path.to_path_buf(), message: e.to_string() })?;
-        Ok(Self { path: path.to_path_buf(), urdf, unsupported })
+        let rewritten = (!unsupported.is_empty()).then_some(text);
+        Ok(Self { path: path.to_path_buf(), urdf, unsupported, rewritten })
+    }
+
+    /// The joints of types urdf-rs does not know (`screw`): name and type of each, in the
+    /// order of the description.
+    #[must_use]
+    pub fn unsupported_joints(&self) -> &[(String, String)] {
+        &self.unsupported
+    }
+
+    /// The description with those joints rewritten as fixed, as urdf-rs read it (what a
+    /// simulator that does not know them either should load); `None` when it has none.
+    #[must_use]
+    pub fn rewritten(&self) -> Option<&str> {
+        self.rewritten.as_deref()
     }
 
     /// Whether the description has a link of this name.

@@ -94,7 +94,7 @@ pub struct EventOutcome {
 /// simulation runs `settle_secs` more. Returns the events and what each close grasped.
 ///
 /// # Errors
-/// [`RobotError::JointOutOfLimit`] when a waypoint leaves the arm's limits (before
+/// [`RobotError::TrajectoryWaypoint`] when a waypoint leaves the arm's limits (before
 /// anything moves), or a simulator error.
 pub fn play(
     sim: &mut impl Simulator,
@@ -115,7 +115,9 @@ pub struct Player {
     next_event: usize,
     outcomes: Vec<EventOutcome>,
     dt: f64,
+    /// Physics steps played.
     step: usize,
+    /// Physics steps in all.
     steps: usize,
 }
 
@@ -124,17 +126,24 @@ impl Player {
     /// nothing moves yet.
     ///
     /// # Errors
-    /// [`RobotError::JointOutOfLimit`] when a waypoint leaves the arm's limits.
+    /// [`RobotError::TrajectoryWaypoint`] naming the arm, the waypoint and its time when
+    /// a waypoint leaves the arm's limits.
     pub fn new(sim: &impl Simulator, trajectories: Vec<JointTrajectory>, settle_secs: f64) -> Result<Self, RobotError> {
         for t in &trajectories {
             let chain = sim.pr2().arm(t.arm);
-            for q in &t.joints {
-                chain.check("trajectory waypoint", q, 1e-6)?;
+            for (index, q) in t.joints.iter().enumerate() {
+                chain.check("trajectory waypoint", q, 1e-6).map_err(|e| RobotError::TrajectoryWaypoint {
+                    arm: t.arm,
+                    index,
+                    time_secs: t.times_secs.get(index).copied(),
+                    reason: e.to_string(),
+                })?;
             }
         }
         let dt = sim.time_step_secs();
         let duration = trajectories.iter().map(JointTrajectory::duration_secs).fold(0.0, f64::max);
-        let steps = (duration / dt).ceil() as usize + (settle_secs / dt).ceil() as usize;
+        // The steps up to the trajectories' end, the one that commands it, the settling.
+        let steps = (duration / dt).ceil() as usize + 1 + (settle_secs / dt).ceil() as usize;
         let mut pending: Vec<(f64, Arm, GripperEvent)> =
             trajectories.iter().flat_map(|t| t.events.iter().map(|&(time, e)| (time, t.arm, e))).collect();
         pending.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -147,7 +156,8 @@ impl Player {
         self.step as f64 * self.dt
     }
 
-    /// Seconds of playback in all, settling included.
+    /// Seconds of playback in all: the trajectories, the step that commands their end,
+    /// and the settling; what [`Player::elapsed_secs`] is once it has finished.
     #[must_use]
     pub fn duration_secs(&self) -> f64 {
         self.steps as f64 * self.dt
@@ -156,7 +166,7 @@ impl Player {
     /// Whether every step has been played.
     #[must_use]
     pub fn finished(&self) -> bool {
-        self.step > self.steps
+        self.step >= self.steps
     }
 
     /// The gripper events so far.
@@ -237,7 +247,8 @@ pub fn follow_poses<'p>(
 
 /// Joint waypoints that move the tool of `arm` from where `start` puts it along a
 /// straight line (positions linear, rotations by slerp) to `target`, at most `spacing_m`
-/// (and 0.1 rad) apart.
+/// (and 0.1 rad) apart; a `spacing_m` below [`MIN_SPACING_M`] (or not a number) counts
+/// as [`MIN_SPACING_M`].
 ///
 /// # Errors
 /// [`RobotError::Waypoint`] for the first waypoint IK cannot reach, naming its position,
@@ -253,7 +264,7 @@ pub fn line_waypoints(
     let from = sim.pr2().tool_pose(arm, sim.torso_m(), start);
     let distance = (target.translation.vector - from.translation.vector).norm();
     let angle = from.rotation.angle_to(&target.rotation);
-    let n = ((distance / spacing_m.max(1e-3)).max(angle / 0.1).ceil() as usize).max(1);
+    let n = ((distance / spacing_m.max(MIN_SPACING_M)).max(angle / 0.1).ceil() as usize).max(1);
     let poses: Vec<Isometry3<f64>> = (1..=n)
         .map(|k| {
             let w = k as f64 / n as f64;
@@ -268,6 +279,9 @@ pub fn line_waypoints(
         other => RobotError::Waypoint { position: poses[i].translation.vector.into(), reason: other.to_string() },
     })
 }
+
+/// The smallest spacing of [`line_waypoints`], metres.
+pub const MIN_SPACING_M: f64 = 1e-3;
 
 /// The largest joint change allowed between neighbouring waypoints of a path, radians.
 pub const MAX_JOINT_STEP_RAD: f64 = 0.6;
@@ -315,7 +329,8 @@ pub fn smooth_times(
 /// How straight-line tool moves go.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LineParams {
-    /// Largest distance between IK waypoints, metres.
+    /// Largest distance between IK waypoints, metres (at least [`MIN_SPACING_M`]: less
+    /// counts as that).
     pub spacing_m: f64,
     /// Fraction of each joint's velocity limit used at the peak of a move.
     pub speed_fraction: f64,

@@ -28,25 +28,29 @@ impl Arm {
     /// Both arms, left first.
     pub const BOTH: [Arm; 2] = [Arm::Left, Arm::Right];
 
+    /// The one table of the arm's names: its name (`left`, `right`) and its short name,
+    /// the joint-name prefix (`l`, `r`).
+    fn names(self) -> (&'static str, &'static str) {
+        match self {
+            Arm::Left => ("left", "l"),
+            Arm::Right => ("right", "r"),
+        }
+    }
+
     /// The joint-name prefix, `l` or `r`.
     #[must_use]
     pub fn prefix(self) -> &'static str {
-        match self {
-            Arm::Left => "l",
-            Arm::Right => "r",
-        }
+        self.names().1
     }
 
     /// Its name in files and on the command line: `left` or `right`.
     #[must_use]
     pub fn name(self) -> &'static str {
-        match self {
-            Arm::Left => "left",
-            Arm::Right => "right",
-        }
+        self.names().0
     }
 
-    /// The arm called `name` (`left` or `right`).
+    /// The arm called `name` exactly (`left` or `right`), as files name it; parsing
+    /// ([`str::parse`]) also takes the short names `l` and `r`.
     #[must_use]
     pub fn named(name: &str) -> Option<Arm> {
         Self::BOTH.into_iter().find(|a| a.name() == name)
@@ -89,22 +93,20 @@ impl Arm {
 }
 
 impl std::fmt::Display for Arm {
+    /// Its name, `left` or `right`.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Arm::Left => "left",
-            Arm::Right => "right",
-        })
+        f.write_str(self.name())
     }
 }
 
 impl std::str::FromStr for Arm {
     type Err = String;
+    /// The arm of this name or short name: `left` or `l`, `right` or `r`.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "left" | "l" => Ok(Arm::Left),
-            "right" | "r" => Ok(Arm::Right),
-            other => Err(format!("arm `{other}`: `left` or `right` expected")),
-        }
+        Arm::BOTH
+            .into_iter()
+            .find(|a| a.name() == s || a.prefix() == s)
+            .ok_or_else(|| format!("arm `{s}`: `left` (`l`) or `right` (`r`) expected"))
     }
 }
 
@@ -271,24 +273,58 @@ impl Pr2 {
         self.model.path == Path::new(BUILTIN_PATH)
     }
 
-    /// The description's file, writing the built-in one under `cache_dir` when needed.
+    /// The description's file for a simulator to load: the built-in one written under
+    /// `cache_dir` when needed; a description file as it is, unless it has joints of
+    /// types urdf-rs does not know (`screw`, which PyBullet does not load either), when it
+    /// is a copy with them fixed ([`RobotModel::rewritten`]), written beside the file so
+    /// that the paths in it resolve alike, and removed when the [`UrdfFile`] is dropped.
     ///
     /// # Errors
-    /// [`RobotError::Urdf`] when the built-in description cannot be written.
-    pub fn urdf_file(&self, cache_dir: &Path) -> Result<PathBuf, RobotError> {
+    /// [`RobotError::Urdf`] when the built-in description or the copy cannot be written.
+    pub fn urdf_file(&self, cache_dir: &Path) -> Result<UrdfFile, RobotError> {
         if !self.is_builtin() {
-            return Ok(self.model.path.clone());
+            return match self.model.rewritten() {
+                Some(text) => self.write_copy(text),
+                None => Ok(UrdfFile { path: self.model.path.clone(), copy: false }),
+            };
         }
         let path = cache_dir.join(format!("lfd-pr2-{:016x}.urdf", fnv1a(BUILTIN_URDF.as_bytes())));
         if std::fs::read_to_string(&path).is_ok_and(|t| t == BUILTIN_URDF) {
-            return Ok(path);
+            return Ok(UrdfFile { path, copy: false });
         }
         let err = |e: std::io::Error| RobotError::Urdf { path: path.clone(), message: format!("cannot write: {e}") };
         std::fs::create_dir_all(cache_dir).map_err(err)?;
         let partial = path.with_extension(format!("urdf.{}.partial", std::process::id()));
         std::fs::write(&partial, BUILTIN_URDF).map_err(err)?;
         std::fs::rename(&partial, &path).map_err(err)?;
-        Ok(path)
+        Ok(UrdfFile { path, copy: false })
+    }
+
+    /// `text` written to a new hidden file beside the description's, named for this
+    /// process and call, so that no file is replaced.
+    fn write_copy(&self, text: &str) -> Result<UrdfFile, RobotError> {
+        static COPIES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let original = &self.model.path;
+        let name = original.file_name().map_or_else(|| "pr2.urdf".into(), |n| n.to_string_lossy());
+        let n = COPIES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let path = original.with_file_name(format!(".{name}.lfd-{}-{n}.urdf", std::process::id()));
+        let err = |e: std::io::Error| {
+            let joints: Vec<String> =
+                self.model.unsupported_joints().iter().map(|(joint, kind)| format!("`{joint}` ({kind})")).collect();
+            RobotError::Urdf {
+                path: original.clone(),
+                message: format!(
+                    "PyBullet does not load the joints {}: lfd loads a copy with them fixed, but cannot write it as {}: {e}",
+                    joints.join(", "),
+                    path.display()
+                ),
+            }
+        };
+        let mut file = std::fs::File::options().write(true).create_new(true).open(&path).map_err(err)?;
+        let copy = UrdfFile { path: path.clone(), copy: true };
+        // Dropped on failure: the half-written copy goes.
+        std::io::Write::write_all(&mut file, text.as_bytes()).map_err(err)?;
+        Ok(copy)
     }
 
     /// The arm's chain from `torso_lift_link` to its tool frame.
@@ -359,6 +395,30 @@ impl Pr2 {
     }
 }
 
+/// A robot description file for a simulator to load ([`Pr2::urdf_file`]); a copy made
+/// for the loading is removed when this is dropped.
+#[derive(Debug)]
+pub struct UrdfFile {
+    path: PathBuf,
+    copy: bool,
+}
+
+impl UrdfFile {
+    /// Where it is.
+    #[must_use]
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Drop for UrdfFile {
+    fn drop(&mut self) {
+        if self.copy {
+            let _ = std::fs::remove_file(&self.path);
+        }
+    }
+}
+
 /// A stable 64-bit hash for naming cache files (FNV-1a).
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
@@ -367,6 +427,49 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_description_with_screw_joints_is_loaded_from_a_copy_with_them_fixed_beside_it() {
+        let dir = std::env::temp_dir().join(format!("lfd-pr2-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let screw = r#"<link name="lead_screw_link"/>
+          <joint name="lead_screw_joint" type="screw"><parent link="torso_lift_link"/><child link="lead_screw_link"/></joint>
+        </robot>"#;
+        let with_screw = BUILTIN_URDF.replacen("</robot>", screw, 1);
+        let original = dir.join("pr2.urdf");
+        std::fs::write(&original, &with_screw).unwrap();
+        let pr2 = Pr2::from_file(&original).unwrap();
+        let copy = pr2.urdf_file(&dir.join("cache")).unwrap();
+        assert_ne!(copy.path(), original);
+        assert_eq!(copy.path().parent(), original.parent(), "beside the original, for its relative paths");
+        let text = std::fs::read_to_string(copy.path()).unwrap();
+        assert!(text.contains(r#"<joint name="lead_screw_joint" type="fixed">"#) && !text.contains("\"screw\""));
+        let path = copy.path().to_path_buf();
+        drop(copy);
+        assert!(!path.exists(), "the copy goes once loaded");
+        assert_eq!(std::fs::read_to_string(&original).unwrap(), with_screw);
+        // A description without such joints is loaded as it is, and stays.
+        std::fs::write(&original, BUILTIN_URDF).unwrap();
+        let plain = Pr2::from_file(&original).unwrap().urdf_file(&dir.join("cache")).unwrap();
+        assert_eq!(plain.path(), original);
+        drop(plain);
+        assert!(original.exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn every_way_of_naming_an_arm_agrees() {
+        for arm in Arm::BOTH {
+            assert_eq!(arm.to_string(), arm.name());
+            assert_eq!(Arm::named(arm.name()), Some(arm));
+            assert_eq!(arm.name().parse(), Ok(arm));
+            assert_eq!(arm.prefix().parse(), Ok(arm));
+            // Files name arms in full.
+            assert_eq!(Arm::named(arm.prefix()), None);
+        }
+        let err = "both".parse::<Arm>().unwrap_err();
+        assert!(err.contains("`both`") && err.contains("`left`") && err.contains("`r`"), "{err}");
+    }
 
     #[test]
     fn the_opening_and_the_finger_angle_are_inverse_and_never_negative() {

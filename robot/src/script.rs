@@ -373,7 +373,8 @@ fn nearest_arc_index(arc: &[f64], s: f64) -> usize {
 }
 
 /// Performs `carry` in `sim` on the table `table`: open, approach, grasp, lift, carry
-/// along the path, lower, release, retreat and go home.
+/// along the path, lower, release, retreat and go home. The approach and the line moves
+/// solve IK with `line.ik`, the settings the reach is checked with ([`reachable_yaw`]).
 ///
 /// # Errors
 /// [`RobotError::Scene`] when the gripper closes on nothing, the IK and path errors of
@@ -390,8 +391,10 @@ pub fn perform(
         .ok_or_else(|| RobotError::Scene(format!("the {} arm cannot reach every pose of the carry", arm.name())))?;
     let poses = key_poses(carry, yaw, table, heights);
     let (approach, rest) = poses.split_first().ok_or_else(|| RobotError::Scene("an empty carry".into()))?;
+    // The IK settings the reach was checked with, for the approach as for the line moves.
+    let motion = MotionParams { ik: line.ik.clone(), ..MotionParams::default() };
     open_gripper(sim, arm)?;
-    move_tool(sim, arm, approach, &MotionParams::default())?;
+    move_tool(sim, arm, approach, &motion)?;
     move_tool_line(sim, arm, &rest[0], line)?;
     let held = close_gripper(sim, arm)?.ok_or_else(|| {
         RobotError::Scene(format!("the {} gripper closed on nothing at rope point {}", arm.name(), carry.grasp_index))
@@ -403,7 +406,7 @@ pub fn perform(
     }
     open_gripper(sim, arm)?;
     move_tool_line(sim, arm, retreat, line)?;
-    home(sim, arm, &MotionParams::default())?;
+    home(sim, arm, &motion)?;
     Ok(held)
 }
 

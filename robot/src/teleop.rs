@@ -84,9 +84,7 @@ pub fn move_arm(sim: &mut impl Simulator, arm: Arm, target: &[f64], params: &Mot
         .joints
         .iter()
         .zip(start.iter().zip(target))
-        .map(|(j, (a, b))| {
-            (b - a).abs() * std::f64::consts::FRAC_PI_2 / (j.velocity_limit.max(1e-3) * params.speed_fraction)
-        })
+        .map(|(j, (a, b))| (b - a).abs() * std::f64::consts::FRAC_PI_2 / (j.velocity_limit * params.speed_fraction))
         .fold(params.min_duration_secs, f64::max);
     let steps = (duration / dt).ceil() as usize;
     let t0 = sim.time_secs();

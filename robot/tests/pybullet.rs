@@ -195,3 +195,21 @@ fn scripted_carries_make_a_loop_lay_the_end_over_it_and_knot_the_rope() {
         );
     }
 }
+
+#[test]
+fn a_description_with_screw_joints_loads_and_leaves_no_copy_behind() {
+    let dir = std::env::temp_dir().join(format!("lfd-screw-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let screw = r#"<link name="lead_screw_link"/>
+      <joint name="lead_screw_joint" type="screw"><parent link="torso_lift_link"/><child link="lead_screw_link"/></joint>
+    </robot>"#;
+    let path = dir.join("pr2.urdf");
+    std::fs::write(&path, lfd_robot::pr2::BUILTIN_URDF.replacen("</robot>", screw, 1)).unwrap();
+    let mut sim = PyBullet::new(Pr2::from_file(&path).unwrap(), WorldConfig::default()).expect("PyBullet world");
+    // Built again on reset, from a copy made anew.
+    sim.reset().unwrap();
+    sim.step(10).unwrap();
+    let left: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(left, [std::ffi::OsString::from("pr2.urdf")]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

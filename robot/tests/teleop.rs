@@ -218,7 +218,8 @@ fn a_player_stepped_with_pauses_ends_where_play_ends() {
     let played = play(&mut whole, std::slice::from_ref(&trajectory), 0.25).expect("play");
     let mut stepped = Kinematic::new();
     let mut player = Player::new(&stepped, vec![trajectory], 0.25).expect("player");
-    assert!((player.duration_secs() - 2.25).abs() < 1e-9);
+    // 2 s of trajectory, the step that commands its end, 0.25 s of settling.
+    assert!((player.duration_secs() - (2.25 + 1.0 / 240.0)).abs() < 1e-9, "{}", player.duration_secs());
     // Stepping in uneven bursts, with pauses between (nothing steps while paused).
     let mut bursts = 0;
     while !player.finished() {
@@ -228,8 +229,58 @@ fn a_player_stepped_with_pauses_ends_where_play_ends() {
         bursts += 1;
     }
     assert!(!player.step(&mut stepped).expect("a finished player"));
+    // A finished playback has played what it said it would.
+    assert!((player.elapsed_secs() - player.duration_secs()).abs() < 1e-12);
+    assert!((stepped.time_secs() - player.duration_secs()).abs() < 1e-9, "{}", stepped.time_secs());
     assert_eq!(stepped.steps, whole.steps);
     assert_eq!(stepped.q, whole.q);
     assert_eq!(player.outcomes(), &played[..]);
     assert_eq!(played.len(), 2);
+}
+
+#[test]
+fn a_waypoint_out_of_limits_names_the_arm_the_waypoint_and_its_time() {
+    use lfd_robot::motion::{JointTrajectory, Player};
+    let sim = Kinematic::new();
+    let home = sim.pr2.home_configuration(Arm::Right, 0.2).expect("home");
+    let mut bent = home.clone();
+    // The elbow flexes to -2.32 rad at most.
+    bent[3] = -3.0;
+    let trajectory =
+        JointTrajectory { arm: Arm::Right, times_secs: vec![0.0, 1.5], joints: vec![home, bent], events: Vec::new() };
+    let err = Player::new(&sim, vec![trajectory], 0.0).unwrap_err();
+    assert!(
+        matches!(err, RobotError::TrajectoryWaypoint { arm: Arm::Right, index: 1, time_secs: Some(t), .. } if (t - 1.5).abs() < 1e-12),
+        "{err}"
+    );
+    let message = err.to_string();
+    assert!(message.contains("right arm") && message.contains("waypoint 1 at 1.500 s"), "{message}");
+    assert!(message.contains("r_elbow_flex_joint"), "{message}");
+}
+
+#[test]
+fn a_carry_moves_with_the_ik_settings_its_reach_was_checked_with() {
+    use lfd_robot::kinematics::IkParams;
+    use lfd_robot::motion::LineParams;
+    use lfd_robot::script::{Carry, CarryHeights, perform, reachable_yaw};
+    use lfd_robot::sim::Table;
+    use lfd_robot::teleop::move_tool;
+    use nalgebra::{Translation3, UnitQuaternion, Vector2};
+    let (table, heights) = (Table::default(), CarryHeights::default());
+    // Settings that reach a little farther than the default's, at the edge of the left
+    // arm's reach pointing down.
+    let ik = IkParams { position_tolerance_m: 0.03, rotation_tolerance_rad: 0.1, ..IkParams::default() };
+    let line = LineParams { ik, ..LineParams::default() };
+    let grasp = Point3::new(0.79, 0.2, 0.71);
+    let carry = Carry { arm: Arm::Left, grasp_index: 4, grasp, yaw_rad: 0.0, path: vec![Vector2::new(0.79, 0.25)] };
+    let approach = Isometry3::from_parts(
+        Translation3::new(grasp.x, grasp.y, grasp.z + heights.grasp_above_rope_m + heights.approach_m),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), carry.yaw_rad) * lfd_robot::pr2::pointing_down(),
+    );
+    let mut sim = Kinematic::new();
+    assert!(reachable_yaw(&sim, &carry, &table, &heights, &line.ik).is_some());
+    assert!(move_tool(&mut sim, Arm::Left, &approach, &MotionParams::default()).is_err());
+    // The approach and the descent go through: the gripper closes on nothing (no rope here).
+    let err = perform(&mut Kinematic::new(), &carry, &table, &heights, &line).unwrap_err();
+    assert!(err.to_string().contains("closed on nothing at rope point 4"), "{err}");
 }

@@ -73,7 +73,6 @@ pub struct PyBullet {
     grasps: [Option<(Held, Vec<i32>)>; 2],
     steps: u64,
     cache_dir: PathBuf,
-    urdf: PathBuf,
 }
 
 impl PyBullet {
@@ -81,11 +80,12 @@ impl PyBullet {
     /// head as configured, arms at home, grippers open).
     ///
     /// # Errors
-    /// [`RobotError::PythonEnvironment`] without the project's Python environment, and
-    /// [`RobotError::Python`] when PyBullet refuses the robot description.
+    /// [`RobotError::PythonEnvironment`] without the project's Python environment,
+    /// [`RobotError::Urdf`] when the file PyBullet loads cannot be written
+    /// ([`Pr2::urdf_file`]), and [`RobotError::Python`] when PyBullet refuses the robot
+    /// description.
     pub fn new(pr2: Pr2, config: WorldConfig) -> Result<Self, RobotError> {
         let cache_dir = std::env::temp_dir().join("lfd");
-        let urdf = pr2.urdf_file(&cache_dir)?;
         with_python(|py| {
             let p = py.import("pybullet").map_err(python_error("import pybullet"))?;
             let mode = p.getattr(if config.gui { "GUI" } else { "DIRECT" }).map_err(python_error("connect"))?;
@@ -111,7 +111,6 @@ impl PyBullet {
                 grasps: [None, None],
                 steps: 0,
                 cache_dir,
-                urdf,
             };
             sim.build(py)?;
             Ok(sim)
@@ -135,7 +134,6 @@ impl PyBullet {
     }
 
     fn build(&mut self, py: Python<'_>) -> Result<(), RobotError> {
-        let urdf = self.urdf.clone();
         let deformable = self.constant(py, "RESET_USE_DEFORMABLE_WORLD")?;
         self.call(py, "resetSimulation", (), Some(kwargs!(py; "flags" => deformable)))?;
         self.call(py, "setGravity", (0.0, 0.0, -9.81), None)?;
@@ -161,23 +159,29 @@ impl PyBullet {
         )?;
         self.call(py, "changeDynamics", (self.table, -1), Some(kwargs!(py; "lateralFriction" => 0.8)))?;
 
-        let path = urdf.to_string_lossy().into_owned();
+        // A copy made for loading goes once loaded.
+        let urdf = self.pr2.urdf_file(&self.cache_dir)?;
         let load = self.p.bind(py).getattr("loadURDF").map_err(python_error("loadURDF"))?;
-        let args = PyTuple::new(py, [path]).map_err(python_error("loadURDF"))?;
+        let args = PyTuple::new(py, [urdf.path().to_string_lossy()]).map_err(python_error("loadURDF"))?;
         let kwargs =
             kwargs!(py; "basePosition" => [0.0, 0.0, 0.0], "useFixedBase" => true, "physicsClientId" => self.client);
         self.robot = quietly(py, &load, args, kwargs).and_then(|id| id.extract()).map_err(python_error("loadURDF"))?;
+        drop(urdf);
         let joints = self.joint_table(py)?;
+        let description = self.pr2.model.path.clone();
         let index = |name: &str| {
             joints.get(name).copied().ok_or_else(|| {
-                RobotError::Simulator(format!("PyBullet's copy of {} has no joint or link `{name}`", urdf.display()))
+                RobotError::Simulator(format!(
+                    "PyBullet's copy of {} has no joint or link `{name}`",
+                    description.display()
+                ))
             })
         };
         for arm in Arm::BOTH {
             let chain = self.pr2.arm(arm);
             for (k, j) in chain.joints.iter().enumerate() {
                 self.arm_joints[arm.index()][k] = index(&j.name)?;
-                self.arm_speed_limits[arm.index()][k] = if j.velocity_limit > 0.0 { j.velocity_limit } else { 1.0 };
+                self.arm_speed_limits[arm.index()][k] = j.velocity_limit;
             }
             for (k, name) in arm.finger_joints().iter().enumerate() {
                 self.fingers[arm.index()][k] = index(name)?;
