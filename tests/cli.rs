@@ -232,6 +232,23 @@ fn rank_puts_the_source_of_the_scene_first() {
 }
 
 #[test]
+fn rank_refuses_a_source_without_labels_among_labelled_ones_and_ranks_them_all_without_the_prior() {
+    let sc = Scene::new();
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let (x, y, _) = rope_pair(&mut rng, 60);
+    let labels = labels_of(60);
+    write_ply(&sc.path("t.ply"), &y, Some((4, &labels)));
+    write_ply(&sc.path("labelled.ply"), &x, Some((4, &labels)));
+    write_ply(&sc.path("plain.ply"), &x, None);
+    let (t, a, b) = (sc.s("t.ply"), sc.s("labelled.ply"), sc.s("plain.ply"));
+    fails(&["rank", &t, &a, &b], 1, &["plain.ply", "no class probabilities", "--prior none"]);
+    let o = lfd(&["rank", &t, &a, &b, "--prior", "none", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(stdout(&o).trim()).expect("json");
+    assert_eq!(v["ranking"].as_array().map(Vec::len), Some(2));
+}
+
+#[test]
 fn bench_runs_small() {
     let o = lfd(&["bench", "registration", "--points", "40", "--pairs", "6", "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -381,4 +398,24 @@ fn the_front_binary_runs_registration_without_libtorch_and_hands_on_the_rest() {
     assert_eq!(o.status.code(), Some(1));
     let e = stderr(&o);
     assert!(e.contains("cannot start") && e.contains("lfd-full"), "{e}");
+}
+
+#[test]
+fn a_reader_that_goes_away_ends_the_listing_quietly() {
+    use std::os::unix::process::ExitStatusExt as _;
+    use std::process::Stdio;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let library = dir.path().join("library");
+    std::fs::create_dir(&library).expect("library");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lfd"))
+        .args(["demos", "--library", library.to_str().expect("UTF-8"), "list", "--json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("running lfd");
+    // Closed before anything is written, as `| head -0` would.
+    drop(child.stdout.take());
+    let o = child.wait_with_output().expect("waiting for lfd");
+    assert!(o.status.success() || o.status.signal() == Some(libc::SIGPIPE), "{:?}: {}", o.status, stderr(&o));
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
 }

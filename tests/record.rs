@@ -204,6 +204,7 @@ fn a_demo_recorded_with_keys_is_saved_found_and_played_back() {
     let listed = demos(&library);
     assert_eq!(listed.len(), 1, "{listed:?}");
     assert_eq!(listed[0]["source"], "teleop");
+    assert_eq!(listed[0]["origin"], "rope:1:3", "recorded in the scene as laid out: {listed:?}");
     assert_eq!(listed[0]["notes"], "three jogs");
     assert!(listed[0]["duration_s"].as_f64().is_some_and(|d| d > 1.0), "{listed:?}");
     let id = listed[0]["id"].as_str().unwrap();

@@ -391,6 +391,14 @@ fn train_eval_and_label_with_the_patch_cnn() {
     assert_eq!(o.status.code(), Some(1));
     let e = text(&o).1;
     assert!(e.contains("other-camera.json: field `camera.width`/`camera.height`") && e.contains("image.png"), "{e}");
+    // A table extent with something other than a number in it is refused, naming the field.
+    let mut odd: Value = serde_json::from_slice(&std::fs::read(scene.join("scene.json")).unwrap()).unwrap();
+    odd["table"]["x_m"] = serde_json::json!([0.38, "far", 1.1]);
+    let odd_table = dir.path().join("odd-table.json");
+    std::fs::write(&odd_table, serde_json::to_vec(&odd).unwrap()).unwrap();
+    let o = label(&s("cloud.ply"), odd_table.to_str().unwrap());
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("odd-table.json: field `table.x_m`: [low, high] expected"), "{}", text(&o).1);
     // Seeds 70-72 hold no scene set aside for validation: nothing to evaluate on.
     let o = lfd(&["appearance", "eval", "--model", model.to_str().unwrap(), "--data", data]);
     assert_eq!(o.status.code(), Some(1));

@@ -487,6 +487,9 @@ fn transfer_refuses_what_it_cannot_do() {
     let o = lfd(&["transfer", "--generate", "rope:4:1", "--library", empty.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("--generate rope:4:1: ") && text(&o).contains("rope step `4`"), "{}", text(&o));
+    let o = lfd(&["record", "--scene", "rope:4:1", "--library", empty.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("--scene rope:4:1: ") && text(&o).contains("rope step `4`"), "{}", text(&o));
     let o = lfd(&["bench", "transfer", "--step", "4", "--library", empty.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("--step"), "{}", text(&o));

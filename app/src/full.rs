@@ -9,6 +9,7 @@
 #![allow(clippy::doc_markdown)]
 
 mod cli_error;
+mod closed_stdout;
 mod cloud_io;
 mod cmd;
 mod heap;
@@ -64,6 +65,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    closed_stdout::end_quietly();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => return cli_error::parse_failure(&e),

@@ -11,6 +11,7 @@
 #![allow(clippy::doc_markdown)]
 
 mod cli_error;
+mod closed_stdout;
 mod cloud_io;
 mod heap;
 mod output;
@@ -41,6 +42,7 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
+    closed_stdout::end_quietly();
     let first = std::env::args_os().nth(1);
     if first.as_ref().and_then(|a| a.to_str()).is_some_and(registration_cli::Command::has_subcommand) {
         return match Cli::try_parse() {

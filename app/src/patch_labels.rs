@@ -7,13 +7,15 @@ use anyhow::Result;
 use lfd_appearance::dataset::Sample;
 use lfd_appearance::labels::towel::{AROUND_M, FOLD_RADIUS_M, Material, Seen, WRINKLE_RADIUS_M, around};
 use lfd_appearance::labels::{RopeClass, TowelClass, TowelMesh, TowelPlace, rope_class, towel_class};
-use lfd_appearance::{Crop, Downsampled, Image, PixelPoints, Preprocess, patches};
+use lfd_appearance::{Downsampled, Image, PixelPoints, Preprocess, patches};
 use lfd_robot::scene::{Scene, Surface, Task, Truth};
 use lfd_robot::sim::Table;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+
+use crate::pipeline::perceive::table_crop;
 
 /// The class names of `task`, by index.
 #[must_use]
@@ -43,7 +45,7 @@ pub fn label_scene(scene: &Scene, table: &Table, background_ratio: f64, seed: u6
     let positions: Vec<[f64; 3]> = c.cloud.points.iter().map(|p| [p.x, p.y, p.z]).collect();
     let cloud = PixelPoints { positions: &positions, rgb: &c.cloud.rgb, pixels: &c.cloud.pixels };
     let k = &scene.frame.intrinsics;
-    let crop = Some(Crop::above_table(table.x_m, table.y_m, table.top_z_m));
+    let crop = Some(table_crop(table));
     let kept = Preprocess { crop, ..Preprocess::default() }.run(cloud, k.width, k.height)?;
     let everything =
         Preprocess { crop, background: Vec::new(), ..Preprocess::default() }.run(cloud, k.width, k.height)?;

@@ -156,16 +156,13 @@ fn dataset(args: &DatasetArgs) -> Result<()> {
         ))
         .into());
     }
-    if args.seed.checked_add(u64::from(args.scenes)).is_none() {
-        return Err(UsageError(format!("--seed {}: too large for {} scenes", args.seed, args.scenes)).into());
-    }
+    let seeds = crate::seeds::seeds(args.seed, Some(u64::from(args.scenes)), &format!("{} scenes", args.scenes))?;
     let config = WorldConfig::default();
     let table = config.table;
     let mut sim = PyBullet::new(Pr2::builtin()?, config).context("starting the simulator")?;
     let tty = std::io::stderr().is_terminal();
     let (mut samples, mut bytes) = (Vec::new(), Vec::new());
-    for k in 0..u64::from(args.scenes) {
-        let seed = args.seed + k;
+    for (k, seed) in seeds.enumerate() {
         let step = (k % 3 + 1).to_string();
         let scene = generate(&mut sim, task, &step, seed, &table)?;
         let (mut these, patch_bytes) = label_scene(&scene, &table, args.background_ratio, seed)?;

@@ -49,12 +49,13 @@ pub struct Args {
 /// library's own tree does not look).
 const MAKING: &str = ".lfd-demo-making";
 
-/// lfd's cache: $LFD_CACHE, else ~/.cache/lfd.
+/// lfd's cache: $LFD_CACHE (when set and not empty), else ~/.cache/lfd.
 #[must_use]
 pub fn cache_dir() -> PathBuf {
-    std::env::var_os("LFD_CACHE")
+    let set = |name: &str| std::env::var_os(name).filter(|v| !v.is_empty());
+    set("LFD_CACHE")
         .map(PathBuf::from)
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/lfd")))
+        .or_else(|| set("HOME").map(|h| PathBuf::from(h).join(".cache/lfd")))
         .unwrap_or_else(|| PathBuf::from(".lfd"))
 }
 

@@ -241,7 +241,10 @@ fn check(library: &Library) -> Result<()> {
         }
     }
     for p in library.partial_files() {
-        println!("note {}: an unfinished recording (`lfd demos recover` turns it into a demo)", p.display());
+        println!(
+            "note {}: an unfinished recording (`lfd demos recover` turns it into a demo, or says why it does not)",
+            p.display()
+        );
     }
     if bad > 0 {
         bail!("{bad} of {} demo files are damaged", entries.len() + unreadable.len());
@@ -253,10 +256,15 @@ fn check(library: &Library) -> Result<()> {
 fn export(library: &Library, id: &str, dir: &Path) -> Result<()> {
     let entry = library.find(id)?;
     let demo = read_demo(&library.absolute(&entry))?;
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let paths = [dir.join(format!("{id}.ply")), dir.join(format!("{id}.png")), dir.join(format!("{id}.json"))];
-    if let Some(existing) = paths.iter().find(|p| p.exists()) {
-        bail!("{} exists; exports never overwrite", existing.display());
+    for path in &paths {
+        match std::fs::symlink_metadata(path) {
+            Ok(m) if m.is_dir() => {
+                return Err(UsageError(format!("{}: a directory; a file to write expected", path.display())).into());
+            }
+            Ok(_) => bail!("{} exists; exports never overwrite", path.display()),
+            Err(_) => {}
+        }
     }
     let files = [
         (paths[0].as_path(), ply::encode(&scene_cloud(&demo)).context("encoding the cloud")?),
@@ -271,7 +279,15 @@ fn export(library: &Library, id: &str, dir: &Path) -> Result<()> {
             )?,
         ),
     ];
-    crate::output::write_all_atomic(&files)?;
+    let made = !dir.exists();
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    if let Err(e) = crate::output::write_all_atomic(&files) {
+        if made {
+            // Empty again: the files are written whole or not at all.
+            let _ = std::fs::remove_dir(dir);
+        }
+        return Err(e);
+    }
     for p in &paths {
         println!("wrote {}", p.display());
     }

@@ -133,7 +133,7 @@ fn workspace_crop(path: &Path, image: &Path, size: [u32; 2]) -> Result<Option<Cr
     let Some(table) = scene.get("table") else { return Ok(None) };
     let pair = |field: &str| -> Result<[f64; 2]> {
         let v: Option<Vec<f64>> =
-            table.get(field).and_then(Value::as_array).map(|a| a.iter().filter_map(Value::as_f64).collect());
+            table.get(field).and_then(Value::as_array).and_then(|a| a.iter().map(Value::as_f64).collect());
         match v.as_deref() {
             Some(&[a, b]) if a < b => Ok([a, b]),
             _ => bail!("{}: field `table.{field}`: [low, high] expected", path.display()),

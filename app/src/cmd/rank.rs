@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use lfd_registration::{Candidate, RankParams, rank_clouds};
 use rayon::prelude::*;
 
@@ -48,6 +48,17 @@ pub fn run(args: &Args) -> Result<()> {
     let target = Candidate::new(loaded.cloud, &params).with_context(|| format!("target {}", args.target.display()))?;
     let sources =
         args.sources.par_iter().map(|p| Ok(load(p, "source", use_labels)?.cloud)).collect::<Result<Vec<_>>>()?;
+    if target.cloud().labels().is_some()
+        && let Some(k) = sources.iter().position(|s| s.labels().is_none())
+        && sources.iter().any(|s| s.labels().is_some())
+    {
+        // Scored without an appearance term it would outrank every labelled source.
+        bail!(
+            "source {}: no class probabilities (prob_0 ...), while the target and other sources carry them: \
+             give every source its labels, or rank without the prior (--prior none)",
+            args.sources[k].display()
+        );
+    }
     let prepared = start.elapsed().as_secs_f64();
     let ranking = rank_clouds(&target, &sources, &params).map_err(|e| match e {
         lfd_registration::RegistrationError::InSource { index, error } => {

@@ -2,13 +2,14 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use lfd_demos::Library;
 
 use super::demo::cache_dir;
 use super::demos::library_root;
 use super::synthesize::ROPE_MODEL;
 use super::transfer::ViewerArgs;
+use crate::cli_error::{UsageError, chain_message};
 use crate::pipeline::config::TransferConfig;
 use crate::pipeline::transfer::{TestScene, origin};
 use crate::tui::app::App;
@@ -55,7 +56,8 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let keys = args.keys.as_deref().map(Keymap::load).transpose()?.unwrap_or_default();
     let config = TransferConfig::load(args.config.as_deref())?;
-    let (step, seed) = origin(&args.scene).with_context(|| format!("--scene {}", args.scene))?;
+    let (step, seed) =
+        origin(&args.scene).map_err(|e| UsageError(format!("--scene {}: {}", args.scene, chain_message(&e))))?;
     let library = Library::new(library_root(args.library.as_deref())?);
     let app = App::new(library.clone(), keys, (step, seed));
     let log = args.log.clone().unwrap_or_else(|| cache_dir().join("record.log"));

@@ -9,7 +9,7 @@ use anyhow::{Context, Result, bail};
 use lfd_appearance::cnn::PatchNet;
 use lfd_demos::{Demo, Library};
 use lfd_registration::Registration;
-use lfd_robot::motion::{EventOutcome, GripperEvent, play};
+use lfd_robot::motion::{EventOutcome, GripperEvent, JointTrajectory, play};
 use lfd_robot::scene::rope::{Outcome, RopeStep};
 use lfd_robot::scene::{Task, generate};
 use lfd_robot::sim::{RopeSpec, Simulator, Table};
@@ -151,6 +151,31 @@ impl Chosen {
     pub fn demo(&self) -> &Demo {
         &self.selection.demos[self.rank]
     }
+
+    /// Shows the choice in the viewer: the ranking, the demo's cloud before and after
+    /// warping, and the demo and warped gripper paths.
+    pub fn show(&self, viz: &Viz) {
+        viz.ranking(&self.selection.ranking);
+        viz.demo_cloud(self.demo(), &self.registration.forward);
+        viz.trajectories(&self.planned);
+    }
+}
+
+/// After a transfer's trajectories have played: the arms that moved go home, and the
+/// rope is judged against `step`'s goal.
+///
+/// # Errors
+/// As [`home`] and [`judge`].
+pub fn home_and_judge(
+    sim: &mut impl Simulator,
+    played: &[JointTrajectory],
+    step: RopeStep,
+    viz: &Viz,
+) -> Result<Outcome> {
+    for t in played {
+        home(sim, t.arm, &MotionParams::default())?;
+    }
+    judge(sim, step, viz)
 }
 
 /// Rebuilds the world with the test scene and labels what the camera sees of it.
@@ -322,17 +347,12 @@ pub fn transfer_seen_from(
     let start = Instant::now();
     viz.scene(&seen.labelled);
     let chosen = choose_from(sim, seen, library, config, no_prior, first, &|_| {})?;
-    viz.ranking(&chosen.selection.ranking);
-    viz.demo_cloud(chosen.demo(), &chosen.registration.forward);
-    viz.trajectories(&chosen.planned);
+    chosen.show(viz);
     let t0 = sim.time_secs();
     let mut watched = Observed::new(sim, WORLD_HZ, viz.world());
     let events = play(&mut watched, &chosen.planned.trajectories, config.execution.settle_secs)?;
-    for t in &chosen.planned.trajectories {
-        home(&mut watched, t.arm, &MotionParams::default())?;
-    }
+    let outcome = home_and_judge(&mut watched, &chosen.planned.trajectories, seen.step, viz)?;
     drop(watched);
-    let outcome = judge(sim, seen.step, viz)?;
     Ok(Report {
         step: seen.step.number(),
         chosen: chosen.demo().info.id.clone(),
@@ -357,7 +377,7 @@ pub fn empty_grasps(events: &[EventOutcome]) -> usize {
 ///
 /// # Errors
 /// A simulator error, or a world without its rope.
-pub fn judge(sim: &impl Simulator, step: RopeStep, viz: &Viz) -> Result<Outcome> {
+fn judge(sim: &impl Simulator, step: RopeStep, viz: &Viz) -> Result<Outcome> {
     let line = sim.rope_centre_line()?.context("the rope vanished")?;
     let outcome = step.outcome(&line);
     viz.note(

@@ -41,12 +41,20 @@ pub fn enter(log: &Path) -> Result<Screen> {
     let err = std::io::stderr().as_fd().try_clone_to_owned().context("duplicating stderr")?;
     let mut tty = File::from(out.try_clone().context("duplicating stdout")?);
     enable_raw_mode().context("setting the terminal to raw mode")?;
-    execute!(tty, EnterAlternateScreen, cursor::Hide).context("entering the alternate screen")?;
-    std::io::stdout().flush().ok();
-    rustix::stdio::dup2_stdout(&file).context("redirecting stdout")?;
-    rustix::stdio::dup2_stderr(&file).context("redirecting stderr")?;
+    // Saved first, so that a step below that fails gives the terminal back as it was.
     if let Ok(mut saved) = SAVED.lock() {
         *saved = Some(Saved { out, err });
+    }
+    let entered = (|| -> Result<()> {
+        execute!(tty, EnterAlternateScreen, cursor::Hide).context("entering the alternate screen")?;
+        std::io::stdout().flush().ok();
+        rustix::stdio::dup2_stdout(&file).context("redirecting stdout")?;
+        rustix::stdio::dup2_stderr(&file).context("redirecting stderr")?;
+        Ok(())
+    })();
+    if let Err(e) = entered {
+        leave();
+        return Err(e);
     }
     // A panic of the screen's thread gives the terminal back; one of another thread (the
     // simulator's) does not: the screen goes on and says the simulator is gone, and the
@@ -59,7 +67,7 @@ pub fn enter(log: &Path) -> Result<Screen> {
         }
         hook(info);
     }));
-    Terminal::new(CrosstermBackend::new(tty)).context("setting up the terminal")
+    Terminal::new(CrosstermBackend::new(tty)).context("setting up the terminal").inspect_err(|_| leave())
 }
 
 /// Gives the terminal back as it was (idempotent).

@@ -21,8 +21,8 @@ use lfd_robot::motion::{JointTrajectory, Player};
 use lfd_robot::pr2::{Arm, max_opening_m};
 use lfd_robot::scene::rope::RopeStep;
 use lfd_robot::sim::{Simulator, Table};
-use lfd_robot::teleop::{Jog, MotionParams, home, jogged, solve_tool_ik, tool_pose};
-use nalgebra::Isometry3;
+use lfd_robot::teleop::{Jog, MotionParams, jogged, solve_tool_ik, tool_pose};
+use nalgebra::{Isometry3, Point3};
 
 use super::messages::{
     ArmState, CameraImage, Control, Level, PlaybackState, Recording, Request, RobotState, Update, holding,
@@ -36,7 +36,7 @@ use crate::pipeline::perceive::{demo_scene, label_frame};
 use crate::pipeline::recorder::{Recorder, SAMPLE_HZ, arm_specs};
 use crate::pipeline::select::Progress;
 use crate::pipeline::synthesize::ROPE_TASK;
-use crate::pipeline::transfer::{TestScene, choose, judge, lay_out, see};
+use crate::pipeline::transfer::{TestScene, choose, home_and_judge, lay_out, see};
 use crate::pipeline::viz::{Viz, WORLD_HZ, WorldLog};
 
 /// Simulator ticks per wall-clock second.
@@ -55,6 +55,9 @@ const PLAYBACK_SETTLE_SECS: f64 = 1.0;
 const GOAL_TIMEOUT: Duration = Duration::from_secs(3);
 /// Tool motion that counts as the arm having started to move, metres.
 const MOVED_M: f64 = 5e-4;
+/// A rope farther than this from where its scene laid it (at any point) is no longer
+/// that scene, metres: a recording started then has no origin to rebuild.
+const RELAID_M: f64 = 0.005;
 
 /// What the thread needs besides its simulator.
 pub struct Setup {
@@ -97,6 +100,8 @@ struct Playback {
     start: Vec<(Arm, Vec<f64>, bool)>,
     paused: bool,
     speed: f64,
+    /// The fraction of a physics step that slowed ticks have not played yet.
+    owed_steps: f64,
     /// A transfer's step, judged when the playback ends.
     judge: Option<RopeStep>,
 }
@@ -108,12 +113,33 @@ pub struct Worker<S: Simulator> {
     table: Table,
     updates: Sender<Update>,
     scene: TestScene,
+    /// The rope's centre line as [`Worker::show`] laid it out.
+    laid: Option<Vec<Point3<f64>>>,
     goal: Option<Goal>,
     rec: Rec,
     playback: Option<Playback>,
     world: WorldLog,
     next_world_secs: f64,
     next_camera: Instant,
+}
+
+/// The whole physics steps due when `steps` more are asked for with `owed` left over
+/// from before, and what is owed then: a playback slower than one step a tick keeps pace.
+fn due_steps(steps: f64, owed: f64) -> (usize, f64) {
+    let due = steps + owed;
+    let whole = due.floor();
+    (whole as usize, due - whole)
+}
+
+/// Whether a rope now along `now` has moved from where it was laid along `laid`: some
+/// point farther than [`RELAID_M`] from where it was (or a rope come or gone).
+fn moved_since(laid: Option<&[Point3<f64>]>, now: Option<&[Point3<f64>]>) -> bool {
+    match (laid, now) {
+        (Some(laid), Some(now)) => {
+            laid.len() != now.len() || laid.iter().zip(now).any(|(a, b)| (a - b).norm() > RELAID_M)
+        }
+        (laid, now) => laid.is_some() != now.is_some(),
+    }
 }
 
 impl<S: Simulator> Worker<S> {
@@ -127,6 +153,7 @@ impl<S: Simulator> Worker<S> {
             table: Table::default(),
             updates,
             scene,
+            laid: None,
             goal: None,
             rec: Rec::Idle,
             playback: None,
@@ -240,6 +267,7 @@ impl<S: Simulator> Worker<S> {
         self.goal = None;
         lay_out(&mut self.sim, scene).with_context(|| format!("building the scene {origin}"))?;
         self.scene = scene.clone();
+        self.laid = self.sim.rope_centre_line()?;
         self.next_world_secs = self.sim.time_secs();
         self.send(Update::Scene { origin, building: false });
         self.publish()?;
@@ -286,6 +314,26 @@ impl<S: Simulator> Worker<S> {
         Ok(())
     }
 
+    /// The scene the world still is, by name: none when it was laid from a stored scene,
+    /// or when the rope has been moved since it was laid out (a playback that rebuilt the
+    /// scene would replay the demo in another world).
+    fn origin(&self) -> Result<Option<String>> {
+        let now = self.sim.rope_centre_line()?;
+        if moved_since(self.laid.as_deref(), now.as_deref())
+            && let Some(name) = self.scene.name()
+        {
+            self.log(
+                Level::Info,
+                format!(
+                    "the rope has moved since {name} was laid out: the recording names no scene, and a playback \
+                     plays it in the scene as it is then"
+                ),
+            );
+            return Ok(None);
+        }
+        Ok(self.scene.name())
+    }
+
     fn start_recording(&mut self) -> Result<()> {
         self.no_recording("start a recording")?;
         self.idle_only("record")?;
@@ -294,6 +342,7 @@ impl<S: Simulator> Worker<S> {
         let created_unix_ns = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
         let base = format!("teleop-{}", utc(created_unix_ns).replace([' ', ':'], "-"));
         let scene = demo_scene(&frame, &labelled);
+        let origin = self.origin()?;
         let mut attempt = 0;
         let writer = loop {
             let id = if attempt == 0 { base.clone() } else { format!("{base}-{attempt}") };
@@ -304,7 +353,7 @@ impl<S: Simulator> Worker<S> {
                 created_unix_ns,
                 source: Source::Teleop,
                 notes: String::new(),
-                origin: self.scene.name(),
+                origin: origin.clone(),
             };
             match self.setup.library.record(info, scene.clone(), &arm_specs(self.sim.pr2())) {
                 Err(DemoError::Exists { .. }) if attempt < 99 => attempt += 1,
@@ -359,7 +408,10 @@ impl<S: Simulator> Worker<S> {
             self.rec = Rec::Stopped { writer, elapsed_secs, frames };
             return Err(e).context("not saved: the recording waits");
         }
-        let path = writer.finish().context("saving the recording")?;
+        let partial = writer.partial_path().to_path_buf();
+        let path = writer.finish().with_context(|| {
+            format!("not saved: what was recorded is left as {}, for recover (R in the library)", partial.display())
+        })?;
         self.log(Level::Info, format!("saved {}", path.display()));
         self.send(Update::Saved(path));
         Ok(())
@@ -376,8 +428,8 @@ impl<S: Simulator> Worker<S> {
     }
 
     /// Performs a request on the recording, then tells the screen how the recording
-    /// stands, whether the request succeeded or not (a failed save leaves it stopped, a
-    /// failed stop leaves none).
+    /// stands, whether the request succeeded or not (a failed amend leaves it stopped; a
+    /// failed save leaves none, its file left for recovery; a failed stop leaves none).
     fn on_recording(&mut self, act: impl FnOnce(&mut Self) -> Result<()>) -> Result<()> {
         let done = act(self);
         self.publish_recording();
@@ -441,6 +493,7 @@ impl<S: Simulator> Worker<S> {
             start,
             paused: false,
             speed: 1.0,
+            owed_steps: 0.0,
             judge: None,
         })
     }
@@ -464,9 +517,7 @@ impl<S: Simulator> Worker<S> {
         }
         let id = chosen.demo().info.id.clone();
         self.send(Update::Ranking(chosen.selection.ranking.clone(), id.clone()));
-        self.setup.viz.ranking(&chosen.selection.ranking);
-        self.setup.viz.demo_cloud(chosen.demo(), &chosen.registration.forward);
-        self.setup.viz.trajectories(&chosen.planned);
+        chosen.show(&self.setup.viz);
         let start = Arm::BOTH.iter().map(|&a| Ok((a, self.sim.arm_joints(a)?, false))).collect::<Result<_>>()?;
         let trajectories = chosen.planned.trajectories;
         let settle_secs = self.setup.config.execution.settle_secs;
@@ -479,6 +530,7 @@ impl<S: Simulator> Worker<S> {
             start,
             paused: false,
             speed: 1.0,
+            owed_steps: 0.0,
             judge: Some(scene.step()),
         })
     }
@@ -582,10 +634,7 @@ impl<S: Simulator> Worker<S> {
             self.log(Level::Info, format!("{} played to the end", playback.title));
             return Ok(());
         };
-        for t in &playback.trajectories {
-            home(&mut self.sim, t.arm, &MotionParams::default())?;
-        }
-        let o = judge(&self.sim, step, &self.setup.viz)?;
+        let o = home_and_judge(&mut self.sim, &playback.trajectories, step, &self.setup.viz)?;
         let empty = crate::pipeline::transfer::empty_grasps(playback.player.outcomes());
         let text = format!(
             "{}: rope `{}`, goal `{}`, knot determinant {}{}: {}",
@@ -604,11 +653,12 @@ impl<S: Simulator> Worker<S> {
     /// One tick: the world advances by `wall` (the playback by `wall` times its speed),
     /// then the screen hears of it.
     fn tick(&mut self, wall: Duration) -> Result<()> {
-        let dt = self.sim.time_step_secs();
-        let steps = (wall.as_secs_f64().min(MAX_TICK_SECS) / dt).round() as usize;
-        if let Some(playback) = &self.playback {
+        let ticked = wall.as_secs_f64().min(MAX_TICK_SECS) / self.sim.time_step_secs();
+        let steps = ticked.round() as usize;
+        if let Some(playback) = &mut self.playback {
             if !playback.paused {
-                let steps = (steps as f64 * playback.speed).round() as usize;
+                let steps;
+                (steps, playback.owed_steps) = due_steps(ticked * playback.speed, playback.owed_steps);
                 self.advance_playback(steps)?;
                 self.publish_playback();
             }
@@ -704,6 +754,33 @@ mod tests {
     use super::*;
     use lfd_robot::teleop::JogFrame;
     use nalgebra::{Translation3, UnitQuaternion, Vector3};
+
+    #[test]
+    fn a_playback_at_an_eighth_of_its_speed_plays_an_eighth_of_the_steps() {
+        // Ticks of 4 physics steps at x0.125: half a step a tick.
+        let (mut played, mut owed) = (0, 0.0);
+        for _ in 0..8 {
+            let steps;
+            (steps, owed) = due_steps(4.0 * 0.125, owed);
+            played += steps;
+        }
+        assert_eq!(played, 4);
+        assert_eq!(due_steps(4.0 * 0.25, 0.0), (1, 0.0));
+        assert_eq!(due_steps(4.0 * 8.0, 0.0), (32, 0.0));
+    }
+
+    #[test]
+    fn a_rope_is_moved_once_any_point_strays_past_the_tolerance() {
+        let laid: Vec<Point3<f64>> = (0..40).map(|i| Point3::new(0.5 + 0.025 * f64::from(i), 0.0, 0.7)).collect();
+        let mut now = laid.clone();
+        now[7].y += 0.9 * RELAID_M;
+        assert!(!moved_since(Some(&laid), Some(&now)), "settling by less than the tolerance");
+        now[7].y += 0.2 * RELAID_M;
+        assert!(moved_since(Some(&laid), Some(&now)), "one point past it");
+        assert!(moved_since(Some(&laid), Some(&laid[1..])));
+        assert!(moved_since(Some(&laid), None) && moved_since(None, Some(&laid)));
+        assert!(!moved_since(None, None), "no rope, nothing to move");
+    }
 
     #[test]
     fn jogs_are_measured_in_steps_of_their_own_kind() {
