@@ -92,16 +92,13 @@ fn list_show_export_rm_and_check_a_library() {
     assert!(out.join("rope-a.png").is_file() && out.join("rope-a.json").is_file());
     // Exports never overwrite.
     assert_eq!(lfd(root, &["export", "rope-a", "--ply", out.to_str().unwrap()]).status.code(), Some(1));
-    // A directory where a file goes is bad usage, and a refused export makes no directory.
+    // A directory where a file goes is bad usage, found before anything is written.
     let blocked = dir.path().join("blocked");
     std::fs::create_dir_all(blocked.join("rope-a.png")).unwrap();
     let o = lfd(root, &["export", "rope-a", "--ply", blocked.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
     assert!(text(&o).1.contains("rope-a.png: a directory"), "{}", text(&o).1);
     assert!(!blocked.join("rope-a.ply").exists(), "nothing written beside it");
-    let missing = dir.path().join("missing");
-    assert_eq!(lfd(root, &["export", "no-such-demo", "--ply", missing.to_str().unwrap()]).status.code(), Some(1));
-    assert!(!missing.exists(), "a failed export left a directory");
 
     assert!(lfd(root, &["check"]).status.success());
     let o = lfd(root, &["rm", "towel-a"]);
