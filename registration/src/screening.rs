@@ -168,9 +168,9 @@ impl Screening {
 
     /// The first parameter of the schedule `bends` and penalty `rot` that these
     /// factorisations were not built for, with its value in `bends` or `rot`:
-    /// `iterations` (the number of levels), `bend_init` (the first level, of two or
-    /// more), `bend_final` (the last), `bends` (a level between), or `rot[k]`; `None`
-    /// when they were built for both.
+    /// `iterations` (the number of levels), `bend_final` (the last level), `bend_init`
+    /// (the first, of two or more) or `rot[k]`; `None` when they were built for both. The
+    /// levels between follow from the ends.
     #[must_use]
     pub fn mismatch(&self, bends: &[f64], rot: [f64; 3]) -> Option<(&'static str, f64)> {
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(b.abs());
@@ -178,17 +178,12 @@ impl Screening {
         if self.levels.len() != n {
             return Some(("iterations", n as f64));
         }
-        let differs = |k: usize| !close(self.levels[k].bend, bends[k]);
-        let level = match n {
-            0 => None,
-            1 => differs(0).then_some(("bend_final", 0)),
-            _ => [("bend_init", 0), ("bend_final", n - 1)]
-                .into_iter()
-                .chain((1..n - 1).map(|k| ("bends", k)))
-                .find(|&(_, k)| differs(k)),
-        };
-        if let Some((name, k)) = level {
-            return Some((name, bends[k]));
+        if let Some(last) = n.checked_sub(1) {
+            for (name, k) in [("bend_final", last), ("bend_init", 0)] {
+                if !close(self.levels[k].bend, bends[k]) {
+                    return Some((name, bends[k]));
+                }
+            }
         }
         let k = self.rot.iter().zip(rot).position(|(&a, b)| !close(a, b))?;
         Some((["rot[0]", "rot[1]", "rot[2]"][k], rot[k]))
