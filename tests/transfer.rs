@@ -391,7 +391,8 @@ fn the_knot_benchmark_in_two_jobs_reports_what_one_does() {
         let steps = t["steps"].as_array().expect("the steps performed");
         assert!(steps.iter().zip(1..).all(|(s, n)| s["step"] == n), "{t}");
         let right = steps.iter().take_while(|s| s["outcome"]["success"] == true).count();
-        let ended = if t["refused"].is_string() { steps.len() == right } else { steps.len() == (right + 1).min(3) };
+        let stopped = t["refused"].is_string() || t["lost"].is_string();
+        let ended = if stopped { steps.len() == right } else { steps.len() == (right + 1).min(3) };
         assert!(ended, "{t}");
         assert_eq!(t["knotted"], right == 3, "{t}");
     }
@@ -399,6 +400,30 @@ fn the_knot_benchmark_in_two_jobs_reports_what_one_does() {
     let knotted = trials.iter().filter(|t| t["knotted"] == true).count();
     assert_eq!(alone["knotted"].as_u64(), Some(knotted as u64), "{alone}");
     assert_eq!(bench("2"), alone);
+    assert_eq!(snapshot(&library), before, "the knot benchmark changed the library");
+
+    // Transfers that choose among the demos of every step, until the rope is knotted.
+    let o = lfd(&["bench", "knot", "--library", lib, "--trials", "1", "--seed", "1", "--actions", "2", "--json"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let report: Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    assert_eq!(report["actions"], 2, "{report}");
+    let trial = &report["trials"][0];
+    let transfers = trial["steps"].as_array().expect("the transfers performed");
+    assert!((1..=2).contains(&transfers.len()), "{trial}");
+    for t in transfers {
+        assert_eq!(t["ranking"].as_array().map(Vec::len), Some(3), "every step's demo is a candidate: {t}");
+        // Judged against the goal of the step of the demo performed.
+        let chosen = t["chosen"].as_str().expect("the demo chosen");
+        assert!(chosen.starts_with(&format!("rope-step{}-", t["step"])), "{t}");
+        assert_eq!(t["outcome"]["step"], t["step"], "{t}");
+    }
+    let knots: Vec<bool> = transfers.iter().map(|t| t["outcome"]["knot_determinant"] == 3).collect();
+    assert_eq!(trial["knotted"], knots[knots.len() - 1], "{trial}");
+    assert!(!knots[..knots.len() - 1].contains(&true), "a knotted rope ends the trial: {trial}");
+    if !knots[knots.len() - 1] && trial["refused"].is_null() && trial["lost"].is_null() {
+        assert_eq!(transfers.len(), 2, "{trial}");
+    }
+    assert_eq!(report["knotted"], u64::from(knots[knots.len() - 1]), "{report}");
     assert_eq!(snapshot(&library), before, "the knot benchmark changed the library");
 }
 

@@ -30,7 +30,7 @@ pub enum What {
     Appearance(super::bench_appearance::AppearanceArgs),
     /// Transfer: success over generated scenes with and without the prior.
     Transfer(super::bench_transfer::TransferArgs),
-    /// Knot: the three steps chained from straight ropes.
+    /// Knot: the overhand knot tied from straight ropes.
     Knot(super::bench_transfer::KnotArgs),
     /// Appearance priors: registration error and bending cost against ground-truth
     /// correspondences, and the precision and recall of demo selection, with and without

@@ -1,6 +1,7 @@
 //! `lfd bench transfer`: transfer success over generated test scenes, with and without
 //! the appearance prior, side by side on the same scenes, and the time selection takes.
-//! `lfd bench knot`: the three steps chained from straight ropes.
+//! `lfd bench knot`: the overhand knot tied from straight ropes, the three steps in turn or
+//! as many transfers as it takes among the demos of every step.
 
 use std::path::{Path, PathBuf};
 
@@ -16,7 +17,7 @@ use lfd_robot::sim::pybullet::PyBullet;
 use super::demos::library_root;
 use super::synthesize::ROPE_MODEL;
 use crate::cli_error::chain_message;
-use crate::pipeline::chain::tie;
+use crate::pipeline::chain::{Protocol, tie};
 use crate::pipeline::config::{ExecutionConfig, TransferConfig};
 use crate::pipeline::execute::is_refusal;
 use crate::pipeline::transfer::{Report, TestScene, prepare, rank, transfer, transfer_seen_from};
@@ -104,6 +105,11 @@ pub struct KnotArgs {
     /// Select without the appearance prior.
     #[arg(long)]
     pub no_prior: bool,
+    /// Up to N transfers, each among the demos of every step (the step not given, as
+    /// rll/lfd evaluated knot tying, with N = 5), until the rope is an overhand knot (knot
+    /// determinant 3), instead of steps 1, 2 and 3 in turn, each with its own demos.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=20))]
+    pub actions: Option<u64>,
     /// Simulators run at once, each in a process of its own, on consecutive slices of
     /// the ropes; the report is the one a single simulator gives.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
@@ -111,6 +117,12 @@ pub struct KnotArgs {
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
+}
+
+impl KnotArgs {
+    fn protocol(&self) -> Protocol {
+        self.actions.map_or(Protocol::Steps, |n| Protocol::Actions(n as usize))
+    }
 }
 
 /// What both benchmarks run on: the library, the shipped rope model, the settings in
@@ -562,19 +574,28 @@ pub fn knot(args: &KnotArgs) -> Result<()> {
             "{}",
             serde_json::json!({
                 "prior": !args.no_prior,
+                "actions": args.actions,
                 "knotted": knotted,
                 "knotted_interval_95": interval,
                 "trials": trials
             })
         );
     } else {
+        let tally = if args.actions.is_some() {
+            let performed = trials.iter().flat_map(|t| t["steps"].as_array().into_iter().flatten());
+            let chosen = |step: u32| performed.clone().filter(|r| r["step"] == step).count();
+            format!("transfers by the step of the demo chosen: 1 x{}, 2 x{}, 3 x{}", chosen(1), chosen(2), chosen(3))
+        } else {
+            format!("steps right: 1 in {}, 1-2 in {}", right(0), right(1))
+        };
+        let lost = trials.iter().filter(|t| t["lost"].is_string()).count();
         println!(
-            "overhand knots tied from {} straight ropes{}: {knotted}{}; steps right: 1 in {}, 1-2 in {}",
+            "overhand knots tied from {} straight ropes{}{}: {knotted}{}; {tally}{}",
             trials.len(),
+            args.actions.map_or_else(String::new, |n| format!(" in at most {n} transfers each")),
             if args.no_prior { " without the prior" } else { "" },
             interval.map_or_else(String::new, |i| format!(" ({})", percent(i))),
-            right(0),
-            right(1)
+            if lost > 0 { format!("; the camera lost the rope in {lost}") } else { String::new() },
         );
     }
     Ok(())
@@ -586,7 +607,7 @@ fn knots_here(args: &KnotArgs, ropes: std::ops::Range<u64>) -> Result<Vec<serde_
     let (library, model, config, viz, mut sim) = setup(args.library.as_deref(), args.config.as_deref())?;
     let mut trials = Vec::new();
     for seed in ropes {
-        let trial = tie(&mut sim, seed, &library, &model, &config, args.no_prior, &viz)?;
+        let trial = tie(&mut sim, seed, args.protocol(), &library, &model, &config, args.no_prior, &viz)?;
         let steps: Vec<String> = trial
             .steps
             .iter()
@@ -595,7 +616,8 @@ fn knots_here(args: &KnotArgs, ropes: std::ops::Range<u64>) -> Result<Vec<serde_
             })
             .collect();
         let refused = trial.refused.as_deref().map_or_else(String::new, |why| format!("; refused: {why}"));
-        eprintln!("rope {seed}: {}{refused}{}", steps.join(", "), if trial.knotted { ": KNOTTED" } else { "" });
+        let lost = trial.lost.as_deref().map_or_else(String::new, |why| format!("; lost: {why}"));
+        eprintln!("rope {seed}: {}{refused}{lost}{}", steps.join(", "), if trial.knotted { ": KNOTTED" } else { "" });
         trials.push(serde_json::to_value(&trial)?);
     }
     Ok(trials)
@@ -611,6 +633,9 @@ fn knots_in_jobs(args: &KnotArgs) -> Result<Vec<serde_json::Value>> {
         job.args(["--trials", &count.to_string(), "--seed", &first.to_string()]);
         if args.no_prior {
             job.arg("--no-prior");
+        }
+        if let Some(n) = args.actions {
+            job.args(["--actions", &n.to_string()]);
         }
         let mut report: serde_json::Value = report_of(job, &name)?;
         match report["trials"].take() {

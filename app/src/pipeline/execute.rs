@@ -300,13 +300,14 @@ fn isometry_of_matrix(m: &Matrix4<f64>) -> Isometry3<f64> {
 
 #[cfg(test)]
 mod tests {
-    use lfd_demos::{ArmSample, Camera, Cloud, DemoInfo, Pose, Scene, Source};
+    use lfd_demos::ArmSample;
     use lfd_robot::kinematics::IkParams;
     use lfd_robot::pr2::{Pr2, pointing_down};
     use lfd_robot::sim::WorldConfig;
     use lfd_robot::sim::pybullet::PyBullet;
     use lfd_robot::teleop::solve_tool_ik;
 
+    use super::super::fixtures;
     use super::super::pose::pose_of;
     use super::*;
 
@@ -336,33 +337,9 @@ mod tests {
     #[test]
     fn arms_that_work_together_keep_the_demo_s_pace() {
         let sim = PyBullet::new(Pr2::builtin().unwrap(), WorldConfig::default()).unwrap();
-        let point = [0.6_f32, 0.0, 0.71];
-        let scene = Scene {
-            camera: Camera {
-                width: 2,
-                height: 1,
-                fx: 1.0,
-                fy: 1.0,
-                cx: 0.5,
-                cy: 0.5,
-                world_from_camera: Pose::IDENTITY,
-            },
-            rgb: vec![0; 6],
-            depth_m: vec![1.0; 2],
-            cloud: Cloud { points: vec![point], rgb: vec![[0, 0, 0]], pixels: vec![[0, 0]], probabilities: None },
-        };
-        let info = DemoInfo {
-            id: "two-arms".into(),
-            task: "rope-overhand".into(),
-            step: "3".into(),
-            created_unix_ns: 0,
-            source: Source::Imported,
-            notes: String::new(),
-            origin: None,
-        };
         // The right arm comes down half a second after the left; both close at 1 s.
         let arms = vec![arm_samples(&sim, Arm::Left, 0.15, 0.0), arm_samples(&sim, Arm::Right, -0.15, 0.5)];
-        let demo = Demo { info, scene, arms, marks: Vec::new() };
+        let demo = fixtures::demo("two-arms", "3", vec![[0.6, 0.0, 0.71]], arms);
         let plan = plan(&sim, &demo, &Tps::identity(), 0.7, &ExecutionConfig::default()).unwrap();
         let [left, right] = &plan.trajectories[..] else { panic!("{} trajectories", plan.trajectories.len()) };
         assert_eq!((left.arm, right.arm), (Arm::Left, Arm::Right));

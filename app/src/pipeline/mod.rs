@@ -5,6 +5,8 @@
 pub mod chain;
 pub mod config;
 pub mod execute;
+#[cfg(test)]
+mod fixtures;
 pub mod observe;
 pub mod perceive;
 pub mod pose;

@@ -1,5 +1,5 @@
-//! Demo selection: every candidate demo of the task (and step) is registered to the
-//! test scene with TPS-RPM and the appearance prior, and ranked by the configured
+//! Demo selection: every candidate demo of the task (and step, when known) is registered
+//! to the test scene with TPS-RPM and the appearance prior, and ranked by the configured
 //! combination of bending cost and appearance mismatch (paper section VI).
 
 use std::path::{Path, PathBuf};
@@ -64,7 +64,8 @@ pub struct Selection {
     /// The clouds of the demos, in the order of the ranking, and of the scene.
     clouds: Vec<Cloud>,
     target: Cloud,
-    params: RpmParams,
+    /// The registration settings of each demo's step, in the order of the ranking.
+    params: Vec<RpmParams>,
 }
 
 impl Selection {
@@ -75,8 +76,8 @@ impl Selection {
     /// # Errors
     /// A registration error.
     pub fn warp(&self, k: usize, warp: &WarpConfig) -> Result<Registration> {
-        let params = warp.params(&self.params);
-        if k == 0 && params == self.params {
+        let params = warp.params(&self.params[k]);
+        if k == 0 && params == self.params[0] {
             return Ok(self.best.clone());
         }
         Ok(register(&self.clouds[k], &self.target, &params)?)
@@ -152,24 +153,27 @@ pub fn scene_cloud(scene: &Labelled) -> Result<Cloud> {
     Cloud::new(&scene.points, Some(labels), "scene").context("the test scene")
 }
 
-/// Ranks `demos` for the test `scene` of `step`; `no_prior` registers and scores without
-/// labels.
+/// Ranks `demos` for the test `scene`, each demo registered with its own step's settings
+/// (a scene whose step is not known is ranked against the demos of every step); `no_prior`
+/// registers and scores without labels.
 /// `progress` hears when ranking begins and of each fit as it ends (from several
 /// threads).
 ///
 /// # Errors
-/// A demo whose labels do not fit the scene's classes, a demo without labels when the
-/// prior is on, or a registration error.
+/// A demo of no rope step, a demo whose labels do not fit the scene's classes, a demo
+/// without labels when the prior is on, or a registration error.
 pub fn select(
     scene: &Labelled,
-    step: RopeStep,
     demos: Vec<CandidateDemo>,
     config: &TransferConfig,
     no_prior: bool,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<Selection> {
-    let params = config.rank_params(step, no_prior)?;
+    let prior_on = !no_prior && config.similarity()?.is_some();
+    let mut steps = Vec::with_capacity(demos.len());
     for c in &demos {
+        let step = RopeStep::parse(&c.demo.info.step)
+            .with_context(|| format!("{}: demo `{}`: field `step`", c.path.display(), c.demo.info.id))?;
         match &c.demo.scene.cloud.probabilities {
             Some((k, _)) if *k != scene.classes.len() => bail!(
                 "{}: demo `{}` is labelled with {k} classes, the scene with {} ({}): they are of different tasks",
@@ -179,7 +183,7 @@ pub fn select(
                 scene.classes.join("/")
             ),
             // Scored without an appearance term it would outrank every labelled demo.
-            None if params.exact.prior.is_some() => bail!(
+            None if prior_on => bail!(
                 "{}: demo `{}` has no class probabilities, which the appearance prior needs: \
                  rank without it (--no-prior), or remove the demo",
                 c.path.display(),
@@ -187,58 +191,133 @@ pub fn select(
             ),
             _ => {}
         }
+        steps.push(step);
     }
-    let clouds = demos.iter().map(|c| demo_cloud(&c.demo, &c.path)).collect::<Result<Vec<_>>>()?;
-    let target = Candidate::new(scene_cloud(scene)?, &params)?;
+    let mut clouds: Vec<Option<Cloud>> =
+        demos.iter().map(|c| demo_cloud(&c.demo, &c.path).map(Some)).collect::<Result<_>>()?;
+    let scene_cloud = scene_cloud(scene)?;
+    // One ranking per step, each with that step's settings (paper eq. 7's beta, the
+    // starting turns), merged by score: the exactly registered demos first, as in each.
+    let mut groups = Vec::new();
+    for step in RopeStep::ALL {
+        let members: Vec<usize> = (0..demos.len()).filter(|&i| steps[i] == step).collect();
+        if !members.is_empty() {
+            let sources: Vec<Cloud> = members.iter().filter_map(|&i| clouds[i].take()).collect();
+            groups.push((config.rank_params(step, no_prior)?, members, sources));
+        }
+    }
+    let exact = groups.iter().map(|(p, members, _)| exact_count(members.len(), p)).sum();
+    progress(Progress::Ranking { demos: demos.len(), exact });
     // The ranker's cost is the configured score over `bending_weight`
     // (`TransferConfig::rank_params`); without the prior it has no appearance terms.
     let bending_weight = config.selection.bending_weight;
-    let ranked = |e: &RankEntry| Ranked {
-        id: demos[e.source].demo.info.id.clone(),
-        step: demos[e.source].demo.info.step.clone(),
+    let ranked = |i: usize, e: &RankEntry| Ranked {
+        id: demos[i].demo.info.id.clone(),
+        step: demos[i].demo.info.step.clone(),
         score: bending_weight * e.cost,
         bending: e.bending_forward + e.bending_backward.unwrap_or(0.0),
         appearance: e.appearance,
         histogram: e.histogram,
         exact: e.exact,
     };
-    progress(Progress::Ranking { demos: clouds.len(), exact: exact_count(clouds.len(), &params) });
-    let ranking = rank_clouds_observed(&target, &clouds, &params, &|e| progress(Progress::Scored(ranked(e))))
-        .context("ranking the demos")?;
-    let ranked = ranking.entries.iter().map(ranked).collect();
-    let order: Vec<usize> = ranking.entries.iter().map(|e| e.source).collect();
+    let mut entries = Vec::with_capacity(demos.len());
+    let mut bests = Vec::with_capacity(groups.len());
+    for (g, (p, members, sources)) in groups.iter().enumerate() {
+        let target = Candidate::new(scene_cloud.clone(), p)?;
+        let ranking =
+            rank_clouds_observed(&target, sources, p, &|e| progress(Progress::Scored(ranked(members[e.source], e))))
+                .context("ranking the demos")?;
+        entries.extend(ranking.entries.into_iter().map(|e| (g, e)));
+        bests.push(ranking.best);
+    }
+    entries.sort_by(|(_, a), (_, b)| b.exact.cmp(&a.exact).then(a.cost.total_cmp(&b.cost)));
+    let ranking = entries.iter().map(|(g, e)| ranked(groups[*g].1[e.source], e)).collect();
+    let params = entries.iter().map(|(g, _)| groups[*g].0.exact.clone()).collect();
+    let Some(&(first, _)) = entries.first() else { bail!("no demos to rank") };
+    let best = bests.swap_remove(first);
     let mut demos: Vec<Option<Demo>> = demos.into_iter().map(|c| Some(c.demo)).collect();
-    let mut clouds: Vec<Option<Cloud>> = clouds.into_iter().map(Some).collect();
+    let order: Vec<usize> = entries.iter().map(|(g, e)| groups[*g].1[e.source]).collect();
+    let mut sources: Vec<Vec<Option<Cloud>>> =
+        groups.into_iter().map(|(_, _, sources)| sources.into_iter().map(Some).collect()).collect();
+    let clouds = entries.iter().filter_map(|(g, e)| sources[*g][e.source].take()).collect();
     let demos = order.iter().filter_map(|&i| demos[i].take()).collect();
-    let clouds = order.iter().filter_map(|&i| clouds[i].take()).collect();
-    Ok(Selection {
-        ranking: ranked,
-        demos,
-        best: ranking.best,
-        clouds,
-        target: target.cloud().clone(),
-        params: params.exact,
-    })
+    Ok(Selection { ranking, demos, best, clouds, target: scene_cloud, params })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    use super::super::fixtures;
+
     /// A rope-like curve of 60 points lying on a table, bent by `bend`.
-    fn curve(bend: f64) -> Cloud {
-        let points: Vec<[f64; 3]> = (0..60)
+    fn curve_points(bend: f64) -> Vec<[f64; 3]> {
+        (0..60)
             .map(|i| f64::from(i) / 59.0)
             .map(|t| [0.5 + 0.3 * t, -0.2 + 0.4 * t + bend * (std::f64::consts::PI * t).sin(), 0.7])
-            .collect();
-        Cloud::new(&points, None, "curve").unwrap()
+            .collect()
+    }
+
+    fn curve(bend: f64) -> Cloud {
+        Cloud::new(&curve_points(bend), None, "curve").unwrap()
     }
 
     fn selection() -> Selection {
         let params = RpmParams { prior: None, ..RpmParams::default() };
         let (clouds, target) = (vec![curve(0.02), curve(-0.05)], curve(0.08));
         let best = register(&clouds[0], &target, &params).unwrap();
-        Selection { ranking: Vec::new(), demos: Vec::new(), best, clouds, target, params }
+        Selection { ranking: Vec::new(), demos: Vec::new(), best, clouds, target, params: vec![params; 2] }
+    }
+
+    /// A demo of `step` whose scene cloud is the rope-like curve bent by `bend`.
+    fn demo(id: &str, step: &str, bend: f64) -> CandidateDemo {
+        let points = curve_points(bend).iter().map(|p| p.map(|x| x as f32)).collect();
+        CandidateDemo { path: PathBuf::from(format!("{id}.mcap")), demo: fixtures::demo(id, step, points, Vec::new()) }
+    }
+
+    /// The test scene: the curve bent by `bend`, without labels.
+    fn scene(bend: f64) -> Labelled {
+        let points = curve_points(bend);
+        let n = points.len();
+        Labelled {
+            points,
+            rgb: vec![[0, 0, 0]; n],
+            pixels: vec![[0, 0]; n],
+            classes: vec!["rope".into()],
+            probabilities: vec![1.0; n],
+        }
+    }
+
+    #[test]
+    fn a_scene_of_no_known_step_is_ranked_against_the_demos_of_every_step_each_with_its_step_s_settings() {
+        let mut config = TransferConfig::default();
+        config.selection.beta = [1.0, 2.0, 3.0];
+        config.selection.top_k = 1;
+        // Step 2's demo is the scene's own shape; the others are bent away from it.
+        let bends = [("a", "1", -0.06), ("b", "1", 0.0), ("c", "3", 0.03), ("d", "2", 0.08), ("e", "3", -0.03)];
+        let demos = bends.iter().map(|&(id, step, bend)| demo(id, step, bend)).collect();
+        let selection = select(&scene(0.08), demos, &config, true, &|_| {}).unwrap();
+        let ids: Vec<&str> = selection.ranking.iter().map(|r| r.id.as_str()).collect();
+        assert_eq!(ids.len(), 5, "{ids:?}");
+        assert_eq!(ids[0], "d", "{:?}", selection.ranking);
+        // Each step's best is registered exactly, and those come first, by score; then
+        // those screened only, by score.
+        let exact: Vec<bool> = selection.ranking.iter().map(|r| r.exact).collect();
+        assert_eq!(exact, [true, true, true, false, false], "{:?}", selection.ranking);
+        for part in [&selection.ranking[..3], &selection.ranking[3..]] {
+            assert!(part.windows(2).all(|w| w[0].score <= w[1].score), "{:?}", selection.ranking);
+        }
+        for (k, (ranked, demo)) in selection.ranking.iter().zip(&selection.demos).enumerate() {
+            assert_eq!(ranked.id, demo.info.id);
+            let step = RopeStep::parse(&demo.info.step).unwrap();
+            assert_eq!(selection.params[k], config.rank_params(step, true).unwrap().exact, "{}", ranked.id);
+        }
+        // The best demo's registration is its step's exact one.
+        let again = register(&selection.clouds[0], &selection.target, &selection.params[0]).unwrap();
+        assert_eq!(selection.best.bending_forward.to_bits(), again.bending_forward.to_bits());
+        // A demo of no rope step is refused by name.
+        let e = select(&scene(0.08), vec![demo("x", "4", 0.0)], &config, true, &|_| {}).unwrap_err();
+        assert!(format!("{e:#}").contains("x.mcap: demo `x`: field `step`"), "{e:#}");
     }
 
     #[test]
@@ -250,7 +329,7 @@ mod tests {
         assert!(reused.iter().zip(&best).all(|(a, b)| a.to_bits() == b.to_bits()), "{reused:?} against {best:?}");
         // The second-ranked demo is registered anew, as the best was.
         let second = selection.warp(1, &same).unwrap();
-        let again = register(&selection.clouds[1], &selection.target, &selection.params).unwrap();
+        let again = register(&selection.clouds[1], &selection.target, &selection.params[1]).unwrap();
         assert_eq!(second.bending_forward.to_bits(), again.bending_forward.to_bits());
         assert!((second.bending_forward - selection.best.bending_forward).abs() > 1e-6);
         // A stiffer annealing over more iterations fits another, smoother warp.

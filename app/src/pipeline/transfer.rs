@@ -123,8 +123,10 @@ pub struct Report {
 
 /// A test scene laid out in the simulator and labelled.
 pub struct Seen {
-    /// The step the scene starts.
-    pub step: RopeStep,
+    /// The step the scene starts, when known: the demos of that step are its candidates.
+    /// Otherwise the demos of every step are, and the rope is judged against the goal of
+    /// the step of the demo performed.
+    pub step: Option<RopeStep>,
     /// The camera's cloud with class probabilities.
     pub labelled: Labelled,
 }
@@ -184,7 +186,7 @@ pub fn home_and_judge(
 /// As [`lay_out`] and [`see`].
 pub fn prepare(sim: &mut impl Simulator, scene: &TestScene, model: &PatchNet) -> Result<Seen> {
     let step = lay_out(sim, scene)?;
-    see(sim, step, model)
+    see(sim, Some(step), model)
 }
 
 /// Rebuilds the world with the test scene: the rope generated, or laid along its centre
@@ -207,20 +209,35 @@ pub fn lay_out(sim: &mut impl Simulator, scene: &TestScene) -> Result<RopeStep> 
     }
 }
 
-/// What the camera sees of the world now, labelled, as the test scene of `step`.
+/// The camera saw nothing on the table: the rope has left it, or left the camera's view.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct NothingSeen;
+
+impl std::fmt::Display for NothingSeen {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("the camera sees nothing on the table")
+    }
+}
+
+impl std::error::Error for NothingSeen {}
+
+/// What the camera sees of the world now, labelled, as the test scene of `step` (when
+/// known).
 ///
 /// # Errors
-/// A camera that sees nothing on the table, and simulator or model errors.
-pub fn see(sim: &mut impl Simulator, step: RopeStep, model: &PatchNet) -> Result<Seen> {
+/// [`NothingSeen`] when no point of the table's top holds anything, and simulator or
+/// model errors.
+pub fn see(sim: &mut impl Simulator, step: Option<RopeStep>, model: &PatchNet) -> Result<Seen> {
     let frame = sim.capture()?;
     let labelled = label_frame(&frame, &Table::default(), model)?;
     if labelled.points.is_empty() {
-        bail!("the camera sees nothing on the table");
+        return Err(NothingSeen.into());
     }
     Ok(Seen { step, labelled })
 }
 
-/// Reads the step's demos from `library` and ranks them for the scene.
+/// Reads the demos of the scene's step (of every step when it is not known) from
+/// `library` and ranks them for the scene.
 /// `progress` hears of each stage and of each demo's fit as it ends.
 ///
 /// # Errors
@@ -232,13 +249,15 @@ pub fn rank(
     no_prior: bool,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<Selection> {
-    let demos = candidates(library, ROPE_TASK, Some(&seen.step.number().to_string()))?;
-    progress(Progress::Stage(format!("registering {} demos of step {}", demos.len(), seen.step.number())));
-    select(&seen.labelled, seen.step, demos, config, no_prior, progress)
+    let step = seen.step.map(|s| s.number().to_string());
+    let demos = candidates(library, ROPE_TASK, step.as_deref())?;
+    let of = step.map_or_else(|| "every step".to_owned(), |s| format!("step {s}"));
+    progress(Progress::Stage(format!("registering {} demos of {of}", demos.len())));
+    select(&seen.labelled, demos, config, no_prior, progress)
 }
 
-/// Reads the step's demos from `library`, ranks them for the scene and plans the
-/// best-ranked one the robot can follow (trying up to `execution.candidates`).
+/// Reads the candidate demos from `library` (see [`rank`]), ranks them for the scene and
+/// plans the best-ranked one the robot can follow (trying up to `execution.candidates`).
 /// `progress` hears of each stage and of each demo's fit as it ends.
 ///
 /// # Errors
@@ -351,10 +370,14 @@ pub fn transfer_seen_from(
     let t0 = sim.time_secs();
     let mut watched = Observed::new(sim, WORLD_HZ, viz.world());
     let events = play(&mut watched, &chosen.planned.trajectories, config.execution.settle_secs)?;
-    let outcome = home_and_judge(&mut watched, &chosen.planned.trajectories, seen.step, viz)?;
+    let step = match seen.step {
+        Some(step) => step,
+        None => RopeStep::parse(&chosen.demo().info.step)?,
+    };
+    let outcome = home_and_judge(&mut watched, &chosen.planned.trajectories, step, viz)?;
     drop(watched);
     Ok(Report {
-        step: seen.step.number(),
+        step: step.number(),
         chosen: chosen.demo().info.id.clone(),
         refused: chosen.refused,
         ranking: chosen.selection.ranking,
@@ -409,5 +432,28 @@ pub fn test_scene(dir: Option<&Path>, generate: Option<&str>) -> Result<TestScen
         (None, Some(spec)) => TestScene::generated(spec)
             .map_err(|e| UsageError(format!("--generate {spec}: {}", chain_message(&e))).into()),
         _ => Err(UsageError("give the test scene with --scene DIR or --generate rope:STEP:SEED".into()).into()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use lfd_robot::pr2::Pr2;
+    use lfd_robot::sim::WorldConfig;
+    use lfd_robot::sim::pybullet::PyBullet;
+
+    use super::*;
+    use crate::cmd::synthesize::ROPE_MODEL;
+
+    #[test]
+    fn a_table_with_nothing_on_it_is_told_apart_from_other_failures() {
+        let mut sim = PyBullet::new(Pr2::builtin().unwrap(), WorldConfig::default()).unwrap();
+        let model = PatchNet::load(Path::new(ROPE_MODEL)).unwrap();
+        sim.reset().unwrap();
+        let e = see(&mut sim, None, &model).err().expect("nothing to see");
+        assert!(e.is::<NothingSeen>(), "{e:#}");
+        // With the rope laid out, the camera sees it.
+        lay_out(&mut sim, &TestScene::Generate { step: RopeStep::Loop, seed: 1 }).unwrap();
+        let seen = see(&mut sim, None, &model).unwrap();
+        assert!(seen.labelled.points.len() > 20, "{} points", seen.labelled.points.len());
     }
 }

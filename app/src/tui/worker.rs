@@ -506,7 +506,7 @@ impl<S: Simulator> Worker<S> {
             scene.describe()
         ))));
         self.show(scene)?;
-        let seen = see(&mut self.sim, scene.step(), &self.setup.model)?;
+        let seen = see(&mut self.sim, Some(scene.step()), &self.setup.model)?;
         self.setup.viz.scene(&seen.labelled);
         let updates = self.updates.clone();
         let chosen = choose(&self.sim, &seen, &self.setup.library, &self.setup.config, no_prior, &|p| {
