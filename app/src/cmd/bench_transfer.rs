@@ -17,7 +17,7 @@ use lfd_robot::sim::pybullet::PyBullet;
 use super::demos::library_root;
 use super::synthesize::ROPE_MODEL;
 use crate::cli_error::chain_message;
-use crate::pipeline::chain::{Protocol, tie};
+use crate::pipeline::chain::{Protocol, Tying, tie};
 use crate::pipeline::config::{ExecutionConfig, TransferConfig};
 use crate::pipeline::execute::is_refusal;
 use crate::pipeline::transfer::{Report, TestScene, prepare, rank, transfer, transfer_seen_from};
@@ -605,9 +605,17 @@ pub fn knot(args: &KnotArgs) -> Result<()> {
 /// trials as the report writes them.
 fn knots_here(args: &KnotArgs, ropes: std::ops::Range<u64>) -> Result<Vec<serde_json::Value>> {
     let (library, model, config, viz, mut sim) = setup(args.library.as_deref(), args.config.as_deref())?;
+    let how = Tying {
+        protocol: args.protocol(),
+        library: &library,
+        model: &model,
+        config: &config,
+        no_prior: args.no_prior,
+        viz: &viz,
+    };
     let mut trials = Vec::new();
     for seed in ropes {
-        let trial = tie(&mut sim, seed, args.protocol(), &library, &model, &config, args.no_prior, &viz)?;
+        let trial = tie(&mut sim, seed, &how)?;
         let steps: Vec<String> = trial
             .steps
             .iter()

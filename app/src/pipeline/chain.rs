@@ -28,6 +28,23 @@ pub enum Protocol {
     Actions(usize),
 }
 
+/// What every trial is tied with: how, from which demos, the model that labels what the
+/// camera sees, the settings, whether the prior is off, and the viewer.
+pub struct Tying<'a> {
+    /// How the transfers are chosen.
+    pub protocol: Protocol,
+    /// The demos.
+    pub library: &'a Library,
+    /// The patch CNN.
+    pub model: &'a PatchNet,
+    /// Selection, warp and execution settings.
+    pub config: &'a TransferConfig,
+    /// Select without the appearance prior.
+    pub no_prior: bool,
+    /// Where the run is shown.
+    pub viz: &'a Viz,
+}
+
 /// One attempt at the knot.
 #[derive(Debug, Clone, Serialize)]
 pub struct Trial {
@@ -40,38 +57,30 @@ pub struct Trial {
     /// Why the next transfer was not performed, when the camera no longer saw the rope
     /// on the table (a transfer had dragged it off, or out of view).
     pub lost: Option<String>,
-    /// Whether the rope ended as an overhand knot: step 3's goal reached ([`Protocol::Steps`]),
-    /// or an overhand knot's determinant, whatever other crossings lie beside it
-    /// ([`Protocol::Actions`]).
+    /// Whether the rope ended as an overhand knot: step 3's goal reached
+    /// ([`Protocol::Steps`]), or an overhand knot's determinant, whatever other crossings
+    /// lie beside it ([`Protocol::Actions`]).
     pub knotted: bool,
 }
 
-/// Lays out the straight rope of `seed` and transfers onto it as `protocol` says.
+/// Lays out the straight rope of `seed` and transfers onto it as `how.protocol` says.
 ///
 /// # Errors
-/// Library, simulator, model and registration errors. A refused transfer is not an
-/// error but ends the trial ([`Trial::refused`]).
-#[allow(clippy::too_many_arguments)]
-pub fn tie(
-    sim: &mut impl Simulator,
-    seed: u64,
-    protocol: Protocol,
-    library: &Library,
-    model: &PatchNet,
-    config: &TransferConfig,
-    no_prior: bool,
-    viz: &Viz,
-) -> Result<Trial> {
+/// Library, simulator, model and registration errors. A refused transfer, or a rope
+/// the camera no longer sees, is not an error but ends the trial ([`Trial::refused`],
+/// [`Trial::lost`]).
+pub fn tie(sim: &mut impl Simulator, seed: u64, how: &Tying) -> Result<Trial> {
     lay_out(sim, &TestScene::Generate { step: RopeStep::NoCrossing, seed })
         .with_context(|| format!("rope {seed}: laying it out"))?;
     let mut trial = Trial { seed, steps: Vec::new(), refused: None, lost: None, knotted: false };
-    let (steps, count): (Vec<Option<RopeStep>>, usize) = match protocol {
-        Protocol::Steps => (RopeStep::ALL.map(Some).to_vec(), RopeStep::ALL.len()),
-        Protocol::Actions(n) => (vec![None; n], n),
+    let steps: Vec<Option<RopeStep>> = match how.protocol {
+        Protocol::Steps => RopeStep::ALL.map(Some).to_vec(),
+        Protocol::Actions(n) => vec![None; n],
     };
-    for (step, k) in steps.into_iter().zip(1..=count) {
+    let count = steps.len();
+    for (k, step) in (1..).zip(steps) {
         let name = step.map_or_else(|| format!("transfer {k}"), |s| format!("step {}", s.number()));
-        let seen = match see(sim, step, model) {
+        let seen = match see(sim, step, how.model) {
             Ok(seen) => seen,
             // The rope laid out for the trial is seen; one a transfer moved may not be.
             Err(e) if k > 1 && e.is::<NothingSeen>() => {
@@ -80,10 +89,10 @@ pub fn tie(
             }
             Err(e) => return Err(e.context(format!("rope {seed}, {name}"))),
         };
-        match transfer_seen(sim, &seen, library, config, no_prior, viz) {
+        match transfer_seen(sim, &seen, how.library, how.config, how.no_prior, how.viz) {
             Ok(report) => {
                 let outcome = &report.outcome;
-                let (done, go_on) = match protocol {
+                let (done, go_on) = match how.protocol {
                     Protocol::Steps => (outcome.success && k == count, outcome.success),
                     Protocol::Actions(_) => {
                         let knot = outcome.knot_determinant == OVERHAND_DETERMINANT;

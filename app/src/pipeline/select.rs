@@ -231,12 +231,13 @@ pub fn select(
         bests.push(ranking.best);
     }
     entries.sort_by(|(_, a), (_, b)| b.exact.cmp(&a.exact).then(a.cost.total_cmp(&b.cost)));
-    let ranking = entries.iter().map(|(g, e)| ranked(groups[*g].1[e.source], e)).collect();
-    let params = entries.iter().map(|(g, _)| groups[*g].0.exact.clone()).collect();
     let Some(&(first, _)) = entries.first() else { bail!("no demos to rank") };
     let best = bests.swap_remove(first);
-    let mut demos: Vec<Option<Demo>> = demos.into_iter().map(|c| Some(c.demo)).collect();
+    // Each entry's index among all the demos.
     let order: Vec<usize> = entries.iter().map(|(g, e)| groups[*g].1[e.source]).collect();
+    let ranking = entries.iter().zip(&order).map(|((_, e), &i)| ranked(i, e)).collect();
+    let params = entries.iter().map(|(g, _)| groups[*g].0.exact.clone()).collect();
+    let mut demos: Vec<Option<Demo>> = demos.into_iter().map(|c| Some(c.demo)).collect();
     let mut sources: Vec<Vec<Option<Cloud>>> =
         groups.into_iter().map(|(_, _, sources)| sources.into_iter().map(Some).collect()).collect();
     let clouds = entries.iter().filter_map(|(g, e)| sources[*g][e.source].take()).collect();
