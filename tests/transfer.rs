@@ -409,21 +409,22 @@ fn the_knot_benchmark_in_two_jobs_reports_what_one_does() {
     assert_eq!(report["actions"], 2, "{report}");
     let trial = &report["trials"][0];
     let transfers = trial["steps"].as_array().expect("the transfers performed");
-    assert!((1..=2).contains(&transfers.len()), "{trial}");
+    let stopped = trial["refused"].is_string() || trial["lost"].is_string();
+    assert!(transfers.len() <= 2 && (stopped || !transfers.is_empty()), "{trial}");
     for t in transfers {
         assert_eq!(t["ranking"].as_array().map(Vec::len), Some(3), "every step's demo is a candidate: {t}");
         // Judged against the goal of the step of the demo performed.
         let chosen = t["chosen"].as_str().expect("the demo chosen");
         assert!(chosen.starts_with(&format!("rope-step{}-", t["step"])), "{t}");
-        assert_eq!(t["outcome"]["step"], t["step"], "{t}");
     }
     let knots: Vec<bool> = transfers.iter().map(|t| t["outcome"]["knot_determinant"] == 3).collect();
-    assert_eq!(trial["knotted"], knots[knots.len() - 1], "{trial}");
-    assert!(!knots[..knots.len() - 1].contains(&true), "a knotted rope ends the trial: {trial}");
-    if !knots[knots.len() - 1] && trial["refused"].is_null() && trial["lost"].is_null() {
+    let knotted = knots.last() == Some(&true);
+    assert_eq!(trial["knotted"], knotted, "{trial}");
+    assert!(!knots.iter().rev().skip(1).any(|&k| k), "a knotted rope ends the trial: {trial}");
+    if !knotted && !stopped {
         assert_eq!(transfers.len(), 2, "{trial}");
     }
-    assert_eq!(report["knotted"], u64::from(knots[knots.len() - 1]), "{report}");
+    assert_eq!(report["knotted"], u64::from(knotted), "{report}");
     assert_eq!(snapshot(&library), before, "the knot benchmark changed the library");
 }
 

@@ -1,7 +1,7 @@
 //! `lfd bench transfer`: transfer success over generated test scenes, with and without
 //! the appearance prior, side by side on the same scenes, and the time selection takes.
-//! `lfd bench knot`: the overhand knot tied from straight ropes, the three steps in turn or
-//! as many transfers as it takes among the demos of every step.
+//! `lfd bench knot`: the overhand knot tied from straight ropes, the three steps in turn
+//! or transfers among the demos of every step until it is tied.
 
 use std::path::{Path, PathBuf};
 
@@ -106,8 +106,9 @@ pub struct KnotArgs {
     #[arg(long)]
     pub no_prior: bool,
     /// Up to N transfers, each among the demos of every step (the step not given, as
-    /// rll/lfd evaluated knot tying, with N = 5), until the rope is an overhand knot (knot
-    /// determinant 3), instead of steps 1, 2 and 3 in turn, each with its own demos.
+    /// rll/lfd evaluated knot tying, with N = 5), until the rope is an overhand knot
+    /// (knot determinant 3), instead of steps 1, 2 and 3 in turn, each with its own
+    /// demos.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=20))]
     pub actions: Option<u64>,
     /// Simulators run at once, each in a process of its own, on consecutive slices of

@@ -4,11 +4,11 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use lfd_demos::{Demo, Library, read_demo};
 use lfd_registration::{
-    Candidate, ClassProbabilities, Cloud, RankEntry, Registration, RpmParams, exact_count, rank_clouds_observed,
-    register,
+    Candidate, ClassProbabilities, Cloud, RankEntry, RankParams, Registration, RegistrationError, RpmParams,
+    exact_count, rank_clouds_observed, register,
 };
 use lfd_robot::scene::rope::RopeStep;
 use rayon::prelude::*;
@@ -40,11 +40,11 @@ pub struct Ranked {
 pub enum Progress {
     /// A stage of the transfer begins or ends.
     Stage(String),
-    /// Ranking begins: every one of `demos` is screened (unless no more than `exact`),
-    /// then the best `exact` are registered exactly.
+    /// Ranking begins: `screened` demos are screened, then `exact` registered exactly
+    /// (the best of each step's screening, or all of a step's demos when they are few).
     Ranking {
-        /// Candidate demos.
-        demos: usize,
+        /// How many demos are screened.
+        screened: usize,
         /// How many are registered exactly.
         exact: usize,
     },
@@ -153,9 +153,9 @@ pub fn scene_cloud(scene: &Labelled) -> Result<Cloud> {
     Cloud::new(&scene.points, Some(labels), "scene").context("the test scene")
 }
 
-/// Ranks `demos` for the test `scene`, each demo registered with its own step's settings
-/// (a scene whose step is not known is ranked against the demos of every step); `no_prior`
-/// registers and scores without labels.
+/// Ranks `demos` for the test `scene`, each demo registered with its own step's
+/// settings (a scene whose step is not known is ranked against the demos of every step);
+/// `no_prior` registers and scores without labels.
 /// `progress` hears when ranking begins and of each fit as it ends (from several
 /// threads).
 ///
@@ -206,8 +206,10 @@ pub fn select(
             groups.push((config.rank_params(step, no_prior)?, members, sources));
         }
     }
-    let exact = groups.iter().map(|(p, members, _)| exact_count(members.len(), p)).sum();
-    progress(Progress::Ranking { demos: demos.len(), exact });
+    let exact_of = |(p, members, _): &(RankParams, Vec<usize>, Vec<Cloud>)| exact_count(members.len(), p);
+    let exact = groups.iter().map(exact_of).sum();
+    let screened = groups.iter().filter(|g| exact_of(g) < g.1.len()).map(|g| g.1.len()).sum();
+    progress(Progress::Ranking { screened, exact });
     // The ranker's cost is the configured score over `bending_weight`
     // (`TransferConfig::rank_params`); without the prior it has no appearance terms.
     let bending_weight = config.selection.bending_weight;
@@ -226,6 +228,14 @@ pub fn select(
         let target = Candidate::new(scene_cloud.clone(), p)?;
         let ranking =
             rank_clouds_observed(&target, sources, p, &|e| progress(Progress::Scored(ranked(members[e.source], e))))
+                .map_err(|e| match e {
+                    // The index is among this step's demos: name the demo.
+                    RegistrationError::InSource { index, error } => {
+                        let c = &demos[members[index]];
+                        anyhow!("{}: demo `{}`: {error}", c.path.display(), c.demo.info.id)
+                    }
+                    other => other.into(),
+                })
                 .context("ranking the demos")?;
         entries.extend(ranking.entries.into_iter().map(|e| (g, e)));
         bests.push(ranking.best);
@@ -293,6 +303,7 @@ mod tests {
     fn a_scene_of_no_known_step_is_ranked_against_the_demos_of_every_step_each_with_its_step_s_settings() {
         let mut config = TransferConfig::default();
         config.selection.beta = [1.0, 2.0, 3.0];
+        config.selection.turns = [1, 2, 4];
         config.selection.top_k = 1;
         // Step 2's demo is the scene's own shape; the others are bent away from it.
         let bends = [("a", "1", -0.06), ("b", "1", 0.0), ("c", "3", 0.03), ("d", "2", 0.08), ("e", "3", -0.03)];
@@ -313,9 +324,16 @@ mod tests {
             let step = RopeStep::parse(&demo.info.step).unwrap();
             assert_eq!(selection.params[k], config.rank_params(step, true).unwrap().exact, "{}", ranked.id);
         }
-        // The best demo's registration is its step's exact one.
-        let again = register(&selection.clouds[0], &selection.target, &selection.params[0]).unwrap();
-        assert_eq!(selection.best.bending_forward.to_bits(), again.bending_forward.to_bits());
+        // Each exact cost is its demo's registration with its own step's settings, and
+        // the best demo's registration is kept.
+        for (k, ranked) in selection.ranking.iter().enumerate().filter(|(_, r)| r.exact) {
+            let again = register(&selection.clouds[k], &selection.target, &selection.params[k]).unwrap();
+            let bending = again.bending_forward + again.bending_backward.unwrap_or(0.0);
+            assert!((bending - ranked.bending).abs() < 1e-12, "{}: {bending} against {}", ranked.id, ranked.bending);
+            if k == 0 {
+                assert_eq!(selection.best.bending_forward.to_bits(), again.bending_forward.to_bits());
+            }
+        }
         // A demo of no rope step is refused by name.
         let e = select(&scene(0.08), vec![demo("x", "4", 0.0)], &config, true, &|_| {}).unwrap_err();
         assert!(format!("{e:#}").contains("x.mcap: demo `x`: field `step`"), "{e:#}");

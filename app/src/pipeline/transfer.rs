@@ -9,6 +9,7 @@ use anyhow::{Context, Result, bail};
 use lfd_appearance::cnn::PatchNet;
 use lfd_demos::{Demo, Library};
 use lfd_registration::Registration;
+use lfd_registration::rpm::MIN_POINTS;
 use lfd_robot::motion::{EventOutcome, GripperEvent, JointTrajectory, play};
 use lfd_robot::scene::rope::{Outcome, RopeStep};
 use lfd_robot::scene::{Task, generate};
@@ -209,13 +210,15 @@ pub fn lay_out(sim: &mut impl Simulator, scene: &TestScene) -> Result<RopeStep> 
     }
 }
 
-/// The camera saw nothing on the table: the rope has left it, or left the camera's view.
+/// The camera saw too little on the table to register (fewer points than
+/// [`MIN_POINTS`]): the rope has left it, or left the camera's view. Holds the points
+/// seen.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct NothingSeen;
+pub struct NothingSeen(pub usize);
 
 impl std::fmt::Display for NothingSeen {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("the camera sees nothing on the table")
+        write!(f, "the camera sees {} points on the table, fewer than the {MIN_POINTS} a registration needs", self.0)
     }
 }
 
@@ -225,13 +228,13 @@ impl std::error::Error for NothingSeen {}
 /// known).
 ///
 /// # Errors
-/// [`NothingSeen`] when no point of the table's top holds anything, and simulator or
-/// model errors.
+/// [`NothingSeen`] when too little lies on the table's top to register, and simulator
+/// or model errors.
 pub fn see(sim: &mut impl Simulator, step: Option<RopeStep>, model: &PatchNet) -> Result<Seen> {
     let frame = sim.capture()?;
     let labelled = label_frame(&frame, &Table::default(), model)?;
-    if labelled.points.is_empty() {
-        return Err(NothingSeen.into());
+    if labelled.points.len() < MIN_POINTS {
+        return Err(NothingSeen(labelled.points.len()).into());
     }
     Ok(Seen { step, labelled })
 }
@@ -334,8 +337,9 @@ pub fn transfer(
     Ok(report)
 }
 
-/// Performs one transfer in `sim` onto the world as `seen` (the step it starts and the
-/// labelled cloud): selection, planning, execution, and the judged outcome.
+/// Performs one transfer in `sim` onto the world as `seen` (the step it starts, when
+/// known, and the labelled cloud): selection, planning, execution, and the judged
+/// outcome.
 ///
 /// # Errors
 /// As [`transfer`].
@@ -445,12 +449,12 @@ mod tests {
     use crate::cmd::synthesize::ROPE_MODEL;
 
     #[test]
-    fn a_table_with_nothing_on_it_is_told_apart_from_other_failures() {
+    fn a_table_with_nothing_on_it_is_reported_as_nothing_seen() {
         let mut sim = PyBullet::new(Pr2::builtin().unwrap(), WorldConfig::default()).unwrap();
         let model = PatchNet::load(Path::new(ROPE_MODEL)).unwrap();
         sim.reset().unwrap();
         let e = see(&mut sim, None, &model).err().expect("nothing to see");
-        assert!(e.is::<NothingSeen>(), "{e:#}");
+        assert_eq!(e.downcast_ref::<NothingSeen>(), Some(&NothingSeen(0)), "{e:#}");
         // With the rope laid out, the camera sees it.
         lay_out(&mut sim, &TestScene::Generate { step: RopeStep::Loop, seed: 1 }).unwrap();
         let seen = see(&mut sim, None, &model).unwrap();

@@ -112,9 +112,8 @@ impl TransferView {
     fn heard(&mut self, progress: Progress) {
         match progress {
             Progress::Stage(text) => self.progress.push(text),
-            Progress::Ranking { demos, exact } => {
-                let screen = if exact < demos { demos } else { 0 };
-                self.scoring = Some(Scoring { screen, exact, screened: 0, registered: 0 });
+            Progress::Ranking { screened, exact } => {
+                self.scoring = Some(Scoring { screen: screened, exact, screened: 0, registered: 0 });
                 self.ranking.clear();
             }
             Progress::Scored(ranked) => {

@@ -279,7 +279,7 @@ fn transfer_screen_runs_and_shows_ranking_and_outcome() {
     // exact fits of the best two, which go first and replace their estimates.
     for p in [
         Progress::Stage("registering 4 demos of step 2".into()),
-        Progress::Ranking { demos: 4, exact: 2 },
+        Progress::Ranking { screened: 4, exact: 2 },
         Progress::Scored(screened("rope-step2-seed9", 0.30)),
         Progress::Scored(screened("rope-step2-seed7", 0.10)),
         Progress::Scored(screened("rope-step2-seed4", 0.90)),
