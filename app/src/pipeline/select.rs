@@ -308,7 +308,14 @@ mod tests {
         // Step 2's demo is the scene's own shape; the others are bent away from it.
         let bends = [("a", "1", -0.06), ("b", "1", 0.0), ("c", "3", 0.03), ("d", "2", 0.08), ("e", "3", -0.03)];
         let demos = bends.iter().map(|&(id, step, bend)| demo(id, step, bend)).collect();
-        let selection = select(&scene(0.08), demos, &config, true, &|_| {}).unwrap();
+        let heard = std::sync::Mutex::new(Vec::new());
+        let selection = select(&scene(0.08), demos, &config, true, &|p| heard.lock().unwrap().push(p)).unwrap();
+        // Steps 1 and 3 screen their two demos and register the best exactly; step 2's
+        // one demo is registered exactly without screening. The fits heard are those.
+        let heard = heard.into_inner().unwrap();
+        assert_eq!(heard.first(), Some(&Progress::Ranking { screened: 4, exact: 3 }), "{heard:?}");
+        let fits = |exact: bool| heard.iter().filter(|p| matches!(p, Progress::Scored(r) if r.exact == exact)).count();
+        assert_eq!((fits(false), fits(true)), (4, 3), "{heard:?}");
         let ids: Vec<&str> = selection.ranking.iter().map(|r| r.id.as_str()).collect();
         assert_eq!(ids.len(), 5, "{ids:?}");
         assert_eq!(ids[0], "d", "{:?}", selection.ranking);
