@@ -405,15 +405,23 @@ fn a_recording_amended_before_it_is_finished_reads_back_as_amended() {
     assert!(matches!(library.amend(again, "rope-figure8", "3", ""), Err(DemoError::Exists { .. })));
 }
 
+/// A scripted demo `demo-SEED` and a teleoperated one `demo-SEED+1` of the same task,
+/// step and scene.
+fn scripted_and_teleoperated(seed: u64) -> (lfd_demos::Demo, lfd_demos::Demo) {
+    let scripted = common::demo(seed, 8, 6, 10, 0, 5);
+    let id = format!("demo-{}", seed + 1);
+    let teleop = lfd_demos::Demo {
+        info: lfd_demos::DemoInfo { id, source: lfd_demos::Source::Teleop, ..scripted.info.clone() },
+        ..scripted.clone()
+    };
+    (scripted, teleop)
+}
+
 #[test]
 fn an_unfinished_scripted_recording_is_discarded_to_be_performed_again_and_no_other() {
     let dir = tempfile::tempdir().unwrap();
     let library = Library::new(dir.path());
-    let scripted = common::demo(11, 8, 6, 10, 0, 5);
-    let teleop = lfd_demos::Demo {
-        info: lfd_demos::DemoInfo { id: "demo-12".into(), source: lfd_demos::Source::Teleop, ..scripted.info.clone() },
-        ..scripted.clone()
-    };
+    let (scripted, teleop) = scripted_and_teleoperated(11);
     let mut live = library.record(scripted.info.clone(), scripted.scene.clone(), &common::specs(&scripted)).unwrap();
     live.flush().unwrap();
     // Not from under a live writer.
@@ -445,11 +453,7 @@ fn an_unfinished_scripted_recording_is_discarded_to_be_performed_again_and_no_ot
 fn recovering_the_library_leaves_a_scripted_recording_cut_short_and_says_why() {
     let dir = tempfile::tempdir().unwrap();
     let library = Library::new(dir.path());
-    let scripted = common::demo(13, 8, 6, 10, 0, 5);
-    let teleop = lfd_demos::Demo {
-        info: lfd_demos::DemoInfo { id: "demo-14".into(), source: lfd_demos::Source::Teleop, ..scripted.info.clone() },
-        ..scripted.clone()
-    };
+    let (scripted, teleop) = scripted_and_teleoperated(13);
     for demo in [&scripted, &teleop] {
         let mut w = library.record(demo.info.clone(), demo.scene.clone(), &common::specs(demo)).unwrap();
         for s in &demo.arms[0].samples {
