@@ -118,6 +118,12 @@ fn scene_check_reports_a_tampered_scene_and_bad_fields() {
     let o = lfd(&["scene", "check", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o).1.contains("truth.centre_line[3]"), "{}", text(&o).1);
+    // Three numbers and something else: not read as the three numbers.
+    scene["truth"]["centre_line"][3] = serde_json::json!([0.5, "x", 0.0, 0.71]);
+    std::fs::write(&path, serde_json::to_vec(&scene).unwrap()).unwrap();
+    let o = lfd(&["scene", "check", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.contains("truth.centre_line[3]`: three finite numbers expected"), "{}", text(&o).1);
     // A centre line the simulated rope cannot be laid along, and no stored pattern.
     let mut short = scene.clone();
     short["truth"]["centre_line"] = Value::from(vec![vec![0.5, 0.0, 0.71]; 12]);

@@ -416,6 +416,7 @@ fn the_knot_benchmark_in_two_jobs_reports_what_one_does() {
         // Judged against the goal of the step of the demo performed.
         let chosen = t["chosen"].as_str().expect("the demo chosen");
         assert!(chosen.starts_with(&format!("rope-step{}-", t["step"])), "{t}");
+        assert_eq!(t["chosen_step"], t["step"], "{t}");
     }
     let knots: Vec<bool> = transfers.iter().map(|t| t["outcome"]["knot_determinant"] == 3).collect();
     let knotted = knots.last() == Some(&true);
@@ -426,6 +427,35 @@ fn the_knot_benchmark_in_two_jobs_reports_what_one_does() {
     }
     assert_eq!(report["knotted"], u64::from(knotted), "{report}");
     assert_eq!(snapshot(&library), before, "the knot benchmark changed the library");
+
+    // A scene whose step is kept from selection: every step's demo is a candidate, and
+    // the rope is judged against the scene's own step.
+    let o = lfd(&["transfer", "--generate", "rope:2:1", "--library", lib, "--any-step", "--json"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let report: Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    assert_eq!(report["ranking"].as_array().map(Vec::len), Some(3), "{report}");
+    assert_eq!((&report["step"], &report["outcome"]["goal"]), (&Value::from(2), &Value::from("OUUO")), "{report}");
+    let chosen = report["chosen"].as_str().expect("the demo chosen");
+    assert!(chosen.starts_with(&format!("rope-step{}-", report["chosen_step"])), "{report}");
+    let bench = |any_step: bool| {
+        let args = ["bench", "transfer", "--library", lib, "--step", "2", "--scenes", "1", "--prior", "with"];
+        let flags: &[&str] = if any_step { &["--any-step", "--json"] } else { &["--json"] };
+        let o = lfd(&[&args[..], flags].concat());
+        assert!(o.status.success(), "{}", text(&o));
+        serde_json::from_slice::<Value>(&o.stdout).expect("one JSON object")
+    };
+    for any_step in [true, false] {
+        let bench = bench(any_step);
+        assert_eq!(bench["any_step"], any_step, "{bench}");
+        let (row, transfer) = (&bench["rows"][0], &bench["rows"][0]["transfers"][0]);
+        let chosen = transfer["chosen"].as_str().expect("the demo chosen");
+        assert!(chosen.starts_with(&format!("rope-step{}-", transfer["chosen_step"])), "{bench}");
+        assert_eq!(row["own_step"], u64::from(transfer["chosen_step"] == 2), "{bench}");
+        if !any_step {
+            assert_eq!(transfer["chosen_step"], 2, "told the step, only its demos are candidates: {bench}");
+        }
+    }
+    assert_eq!(snapshot(&library), before, "a transfer changed the library");
 }
 
 /// A library with one step-1 demo whose gripper path runs just above the table 3 m to the

@@ -14,12 +14,17 @@ pub enum PriorArg {
     None,
 }
 
+/// The most annealing iterations a registration may be asked for.
+pub const MAX_ITERATIONS: u32 = 10_000;
+/// The most starting rotations a registration may be asked for.
+pub const MAX_TURNS: u32 = 36;
+
 /// TPS-RPM parameters. Lengths are in the registration frame, where each cloud is scaled
 /// to fit a unit box (so they read as metres for clouds about a metre across).
 #[derive(Debug, Clone, clap::Args)]
 pub struct RpmArgs {
     /// Annealing iterations.
-    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_ITERATIONS)))]
     pub iterations: u32,
     /// Bending coefficient lambda at the first iteration (log-spaced to --bend-final).
     #[arg(long, default_value_t = 0.1, value_parser = positive)]
@@ -67,7 +72,7 @@ pub struct RpmArgs {
     pub histogram_weight: f64,
     /// Start from this many rotations about the vertical axis (evenly spaced) and keep the
     /// lowest cost: 2 also tries the source turned half way round.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=36))]
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_TURNS)))]
     pub turns: u32,
 }
 

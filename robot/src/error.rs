@@ -155,6 +155,14 @@ pub enum RobotError {
         /// What is wrong with it.
         reason: String,
     },
+    /// A playback longer than the simulator will run, or of no length.
+    #[error("a playback of {secs} simulated seconds: a finite length of at most {most} s expected")]
+    PlaybackLength {
+        /// The trajectories' length and the settling, seconds.
+        secs: f64,
+        /// The longest playback played, seconds.
+        most: f64,
+    },
     /// The Python environment the simulator needs is missing or broken.
     #[error("{message}")]
     PythonEnvironment {

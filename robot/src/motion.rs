@@ -121,6 +121,9 @@ pub struct Player {
     steps: usize,
 }
 
+/// The longest playback a [`Player`] plays: a simulated day.
+pub const MAX_PLAYBACK_SECS: f64 = 86_400.0;
+
 impl Player {
     /// A playback of `trajectories` in `sim` followed by `settle_secs` of settling;
     /// nothing moves yet.
@@ -142,6 +145,10 @@ impl Player {
         }
         let dt = sim.time_step_secs();
         let duration = trajectories.iter().map(JointTrajectory::duration_secs).fold(0.0, f64::max);
+        let secs = duration + settle_secs;
+        if !(secs.is_finite() && settle_secs >= 0.0 && secs <= MAX_PLAYBACK_SECS) {
+            return Err(RobotError::PlaybackLength { secs, most: MAX_PLAYBACK_SECS });
+        }
         // The steps up to the trajectories' end, the one that commands it, the settling.
         let steps = (duration / dt).ceil() as usize + 1 + (settle_secs / dt).ceil() as usize;
         let mut pending: Vec<(f64, Arm, GripperEvent)> =

@@ -259,6 +259,27 @@ fn a_waypoint_out_of_limits_names_the_arm_the_waypoint_and_its_time() {
 }
 
 #[test]
+fn a_playback_of_no_finite_length_or_past_a_day_is_refused_before_anything_moves() {
+    use lfd_robot::motion::{JointTrajectory, MAX_PLAYBACK_SECS, Player};
+    let sim = Kinematic::new();
+    let home = sim.pr2.home_configuration(Arm::Right, 0.2).expect("home");
+    let lasting = |end: f64| JointTrajectory {
+        arm: Arm::Right,
+        times_secs: vec![0.0, end],
+        joints: vec![home.clone(), home.clone()],
+        events: Vec::new(),
+    };
+    for (end, settle) in [(1e17, 0.0), (1.0, 1e17), (1.0, f64::NAN), (f64::INFINITY, 0.0), (1.0, -1.0)] {
+        let Err(err) = Player::new(&sim, vec![lasting(end)], settle) else { panic!("{end} {settle}: played") };
+        assert!(matches!(err, RobotError::PlaybackLength { .. }), "{end} {settle}: {err}");
+        assert!(err.to_string().contains("at most 86400 s"), "{err}");
+    }
+    // A day is played, or at least is not refused.
+    let day = Player::new(&sim, vec![lasting(MAX_PLAYBACK_SECS - 1.0)], 1.0).expect("a day");
+    assert!((day.duration_secs() - MAX_PLAYBACK_SECS).abs() < 0.1, "{}", day.duration_secs());
+}
+
+#[test]
 fn a_carry_moves_with_the_ik_settings_its_reach_was_checked_with() {
     use lfd_robot::kinematics::IkParams;
     use lfd_robot::motion::LineParams;

@@ -20,7 +20,7 @@ use crate::cli_error::chain_message;
 use crate::pipeline::chain::{Protocol, Tying, tie};
 use crate::pipeline::config::{ExecutionConfig, TransferConfig};
 use crate::pipeline::execute::is_refusal;
-use crate::pipeline::transfer::{Report, TestScene, prepare, rank, transfer, transfer_seen_from};
+use crate::pipeline::transfer::{Report, Selecting, TestScene, prepare, rank, transfer, transfer_seen_from};
 use crate::pipeline::viz::{Sink, Viz};
 use crate::pool;
 use crate::rates::{mcnemar_exact, median, percent, wilson_95};
@@ -56,6 +56,10 @@ pub struct TransferArgs {
     /// (k = 1..K): what a better ranking could gain over this one.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=10))]
     pub ranks: u64,
+    /// Keep each scene's step from selection: the demos of every step are candidates,
+    /// and the rope is still judged against the scene's step's goal.
+    #[arg(long)]
+    pub any_step: bool,
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
@@ -150,6 +154,8 @@ struct Row {
     /// Transfers that left an overhand knot (knot determinant 3), whatever the crossings
     /// around it: the knot check alone, without the step's crossing configuration.
     knotted: u64,
+    /// Transfers that performed a demo of the scene's own step.
+    own_step: u64,
     selection_median_s: Option<f64>,
     /// With `--ranks K`: for k = 1..K, the scenes one of the demos ranked 1 to k got
     /// right when performed alone.
@@ -165,6 +171,8 @@ struct Row {
 struct Scene {
     seed: u64,
     chosen: Option<String>,
+    /// The chosen demo's step.
+    chosen_step: Option<u32>,
     pattern: Option<String>,
     /// The rope's knot determinant after the transfer (1 unknotted, 3 an overhand knot).
     knot_determinant: Option<u64>,
@@ -197,15 +205,17 @@ struct RankTry {
 #[derive(Debug, serde::Serialize, serde::Deserialize)]
 struct Bench {
     library_demos: usize,
+    /// Whether each scene's step was kept from selection (`--any-step`).
+    any_step: bool,
     rows: Vec<Row>,
     /// Each step run both with and without the prior, compared scene by scene.
     paired: Vec<Paired>,
 }
 
 impl Bench {
-    fn of(library_demos: usize, rows: Vec<Row>) -> Self {
+    fn of(library_demos: usize, any_step: bool, rows: Vec<Row>) -> Self {
         let paired = paired(&rows);
-        Bench { library_demos, rows, paired }
+        Bench { library_demos, any_step, rows, paired }
     }
 }
 
@@ -265,6 +275,7 @@ impl Row {
             success_interval_95: wilson_95(success, transfers.len() as u64),
             refused: transfers.iter().filter(|t| t.refused.is_some()).count() as u64,
             knotted: transfers.iter().filter(|t| t.knot_determinant == Some(OVERHAND_DETERMINANT)).count() as u64,
+            own_step: transfers.iter().filter(|t| t.chosen_step == Some(step)).count() as u64,
             selection_median_s: median(&selection),
             best_of,
             transfers,
@@ -313,7 +324,12 @@ pub fn run(args: &TransferArgs) -> Result<()> {
     if args.json {
         println!("{}", serde_json::to_string(&bench)?);
     } else {
-        println!("transfer success over {} scenes per step, library of {} demos:", args.scenes, bench.library_demos);
+        println!(
+            "transfer success over {} scenes per step, library of {} demos{}:",
+            args.scenes,
+            bench.library_demos,
+            if bench.any_step { ", the step kept from selection" } else { "" }
+        );
         for r in &bench.rows {
             println!(
                 "  step {} {:<13} {:>3}/{} succeeded{} ({} refused), selection median {}",
@@ -327,6 +343,9 @@ pub fn run(args: &TransferArgs) -> Result<()> {
             );
             if r.success < r.scenes {
                 println!("      failures: {}", r.failures());
+            }
+            if bench.any_step {
+                println!("      a demo of the scene's own step chosen in {}/{}", r.own_step, r.scenes);
             }
             if r.knotted > 0 {
                 println!(
@@ -356,6 +375,7 @@ impl Scene {
         Scene {
             seed,
             chosen: Some(report.chosen.clone()),
+            chosen_step: Some(report.chosen_step),
             pattern: Some(report.outcome.pattern.clone()),
             knot_determinant: Some(report.outcome.knot_determinant),
             success: report.outcome.success,
@@ -371,6 +391,7 @@ impl Scene {
         Scene {
             seed,
             chosen: None,
+            chosen_step: None,
             pattern: None,
             knot_determinant: None,
             success: false,
@@ -389,16 +410,18 @@ fn ranks(
     sim: &mut PyBullet,
     scene: &TestScene,
     (library, model, config): (&Library, &PatchNet, &TransferConfig),
-    no_prior: bool,
+    selecting: Selecting,
     k: u64,
     transferred: Option<&Report>,
     viz: &Viz,
 ) -> Result<Vec<RankTry>> {
     let alone =
         TransferConfig { execution: ExecutionConfig { candidates: 1, ..config.execution.clone() }, ..config.clone() };
-    let ranking = match transferred {
-        Some(report) => report.ranking.clone(),
-        None => rank(&prepare(sim, scene, model)?, library, config, no_prior, &|_| {})?.ranking,
+    let ranking = if let Some(report) = transferred {
+        report.ranking.clone()
+    } else {
+        let seen = prepare(sim, scene, selecting.any_step, model)?;
+        rank(&seen, library, config, selecting.no_prior, &|_| {})?.ranking
     };
     let chosen_at = transferred.and_then(|r| ranking.iter().position(|d| d.id == r.chosen));
     let mut tried = Vec::new();
@@ -407,8 +430,8 @@ fn ranks(
             (Some(_), Some(chosen)) if at < chosen => None,
             (Some(report), Some(chosen)) if at == chosen => Some(report.outcome.clone()),
             _ => {
-                let seen = prepare(sim, scene, model)?;
-                match transfer_seen_from(sim, &seen, library, &alone, no_prior, at, viz) {
+                let seen = prepare(sim, scene, selecting.any_step, model)?;
+                match transfer_seen_from(sim, &seen, library, &alone, selecting.no_prior, at, viz) {
                     Ok(report) => Some(report.outcome),
                     Err(e) if is_refusal(&e) => None,
                     Err(e) => return Err(e.context(format!("performing the demo ranked {}", at + 1))),
@@ -435,10 +458,11 @@ fn here(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
     for &n in steps {
         let step = RopeStep::from_number(n)?;
         for &prior in args.prior.sides() {
+            let selecting = Selecting { no_prior: !prior, any_step: args.any_step };
             let mut transfers = Vec::new();
             for seed in args.seed..args.seed + args.scenes {
                 let scene = TestScene::Generate { step, seed };
-                let (mut ended, report) = match transfer(&mut sim, &scene, &library, &model, &config, !prior, &viz) {
+                let (mut ended, report) = match transfer(&mut sim, &scene, &library, &model, &config, selecting, &viz) {
                     Ok(report) => (Scene::of(seed, &report), Some(report)),
                     Err(e) if is_refusal(&e) => {
                         let why = chain_message(&e);
@@ -448,8 +472,15 @@ fn here(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
                     Err(e) => return Err(e.context(format!("step {n} seed {seed}, {} the prior", Priors::name(prior)))),
                 };
                 if args.ranks > 1 {
-                    let tried =
-                        ranks(&mut sim, &scene, (&library, &model, &config), !prior, args.ranks, report.as_ref(), &viz);
+                    let tried = ranks(
+                        &mut sim,
+                        &scene,
+                        (&library, &model, &config),
+                        selecting,
+                        args.ranks,
+                        report.as_ref(),
+                        &viz,
+                    );
                     ended.ranks =
                         tried.with_context(|| format!("step {n} seed {seed}, {} the prior", Priors::name(prior)))?;
                 }
@@ -458,7 +489,7 @@ fn here(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
             rows.push(Row::of(n, prior, transfers));
         }
     }
-    Ok(Bench::of(library.entries().0.len(), rows))
+    Ok(Bench::of(library.entries().0.len(), args.any_step, rows))
 }
 
 /// The transfers in `args.jobs` processes of this program at once, each running
@@ -487,7 +518,7 @@ fn in_jobs(args: &TransferArgs, steps: &[u32]) -> Result<Bench> {
         }
     }
     let rows = rows.into_iter().map(|r| Row::of(r.step, r.prior, r.transfers)).collect();
-    Ok(Bench::of(library_demos, rows))
+    Ok(Bench::of(library_demos, args.any_step, rows))
 }
 
 /// Runs `lfd bench transfer` on the seeds `first..first + count` of step `n` with or
@@ -501,6 +532,9 @@ fn job(jobs: &Jobs, args: &TransferArgs, (n, prior, first, count): (u32, bool, u
         "--ranks",
         &args.ranks.to_string(),
     ]);
+    if args.any_step {
+        job.arg("--any-step");
+    }
     report_of(job, &name)
 }
 
@@ -584,7 +618,7 @@ pub fn knot(args: &KnotArgs) -> Result<()> {
     } else {
         let tally = if args.actions.is_some() {
             let performed = trials.iter().flat_map(|t| t["steps"].as_array().into_iter().flatten());
-            let chosen = |step: u32| performed.clone().filter(|r| r["step"] == step).count();
+            let chosen = |step: u32| performed.clone().filter(|r| r["chosen_step"] == step).count();
             format!("transfers by the step of the demo chosen: 1 x{}, 2 x{}, 3 x{}", chosen(1), chosen(2), chosen(3))
         } else {
             format!("steps right: 1 in {}, 1-2 in {}", right(0), right(1))
@@ -668,6 +702,7 @@ mod tests {
         Scene {
             seed,
             chosen: Some("d".into()),
+            chosen_step: Some(3),
             pattern: Some(pattern.into()),
             knot_determinant: Some(1),
             success,
@@ -691,8 +726,11 @@ mod tests {
         // The knot, and one with crossings beyond it.
         transfers[0].knot_determinant = Some(3);
         transfers[2] = Scene { knot_determinant: Some(3), ..ended(3, "OUUUOOOUUO", false, 0) };
+        transfers[1].chosen_step = Some(2);
         let row = Row::of(3, true, transfers);
         assert_eq!((row.scenes, row.success, row.refused, row.knotted), (5, 1, 1, 2));
+        // Of the four performed, one chose a demo of another step.
+        assert_eq!(row.own_step, 3);
         // The median of the four selections made: 0.1, 0.2, 0.3 and 0.4 s.
         assert!(row.selection_median_s.is_some_and(|s| (s - 0.25).abs() < 1e-12), "{:?}", row.selection_median_s);
         assert_eq!(row.failures(), "`OUUO` x2, `OUUUOOOUUO` x1, 1 refused, 1 with a close on nothing");
@@ -736,7 +774,8 @@ mod tests {
         // without only, seed 10 neither; seed 11 was run with the prior only.
         let with = (1..=11).map(|s| ended(s, "", s <= 8, 0)).collect();
         let without = (1..=10).map(|s| ended(s, "", (5..=9).contains(&s) || s == 1, 0)).collect();
-        let bench = Bench::of(30, vec![Row::of(2, true, with), Row::of(2, false, without), Row::of(3, true, vec![])]);
+        let bench =
+            Bench::of(30, false, vec![Row::of(2, true, with), Row::of(2, false, without), Row::of(3, true, vec![])]);
         assert_eq!(bench.paired.len(), 1, "step 3 has no side without the prior");
         let p = &bench.paired[0];
         assert_eq!((p.step, p.both, p.with_only, p.without_only, p.neither), (2, 5, 3, 1, 1));

@@ -19,7 +19,7 @@ use super::synthesize::{self, ROPE_MODEL};
 use super::transfer::print_report;
 use crate::pipeline::config::TransferConfig;
 use crate::pipeline::synthesize::ROPE_TASK;
-use crate::pipeline::transfer::{TestScene, transfer};
+use crate::pipeline::transfer::{Selecting, TestScene, transfer};
 use crate::pipeline::viz::{Sink, Viz};
 
 /// Arguments of `lfd demo`.
@@ -116,7 +116,7 @@ pub fn run(args: &Args) -> Result<()> {
     let mut sim = PyBullet::new(Pr2::builtin()?, WorldConfig::default()).context("starting the simulator")?;
     println!("test scene: rope step {} from seed {}", step.number(), args.seed);
     let scene = TestScene::Generate { step, seed: args.seed };
-    let report = transfer(&mut sim, &scene, &library, &model, &TransferConfig::default(), false, &viz)?;
+    let report = transfer(&mut sim, &scene, &library, &model, &TransferConfig::default(), Selecting::default(), &viz)?;
     viz.finish()?;
     print_report(&report);
     // The project's environment has the viewer that matches the recording's format.

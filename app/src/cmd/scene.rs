@@ -250,7 +250,7 @@ pub fn read_rope_scene(dir: &Path) -> Result<RopeSceneFile> {
         .iter()
         .enumerate()
         .map(|(i, p)| {
-            let xyz: Option<Vec<f64>> = p.as_array().map(|a| a.iter().filter_map(Value::as_f64).collect());
+            let xyz: Option<Vec<f64>> = p.as_array().and_then(|a| a.iter().map(Value::as_f64).collect());
             match xyz.as_deref() {
                 Some(&[x, y, z]) if x.is_finite() && y.is_finite() && z.is_finite() => Ok(Point3::new(x, y, z)),
                 _ => bail!("{}: field `truth.centre_line[{i}]`: three finite numbers expected", path.display()),

@@ -13,7 +13,7 @@ use lfd_robot::sim::pybullet::PyBullet;
 use super::demos::library_root;
 use super::synthesize::ROPE_MODEL;
 use crate::pipeline::config::TransferConfig;
-use crate::pipeline::transfer::{Report, test_scene, transfer};
+use crate::pipeline::transfer::{Report, Selecting, test_scene, transfer};
 use crate::pipeline::viz::{Sink, Viz};
 
 /// Arguments of `lfd transfer`.
@@ -32,6 +32,10 @@ pub struct Args {
     /// Register and rank without the appearance prior.
     #[arg(long)]
     pub no_prior: bool,
+    /// Select among the demos of every step, as when the scene's step is not known; the
+    /// rope is then judged against the goal of the chosen demo's step.
+    #[arg(long)]
+    pub any_step: bool,
     /// Selection, warp and execution settings (TOML; see docs/transfer.toml).
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -43,6 +47,14 @@ pub struct Args {
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
+}
+
+impl Args {
+    /// How the demo is selected.
+    #[must_use]
+    pub fn selecting(&self) -> Selecting {
+        Selecting { no_prior: self.no_prior, any_step: self.any_step }
+    }
 }
 
 /// Where the Rerun stream goes.
@@ -83,7 +95,7 @@ pub fn run(args: &Args) -> Result<()> {
     let model = PatchNet::load(&args.model)?;
     let mut viz = Viz::open(&args.viewer.sink())?;
     let mut sim = PyBullet::new(Pr2::builtin()?, WorldConfig::default()).context("starting the simulator")?;
-    let report = transfer(&mut sim, &scene, &library, &model, &config, args.no_prior, &viz)?;
+    let report = transfer(&mut sim, &scene, &library, &model, &config, args.selecting(), &viz)?;
     viz.finish()?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -115,11 +127,14 @@ pub fn print_report(report: &Report) {
     }
     let o = &report.outcome;
     println!(
-        "transferred {} (x{:.2} of its speed), {:.1} s simulated: rope `{}`, goal `{}`, knot determinant {}: {}",
+        "transferred {} (step {}, x{:.2} of its speed), {:.1} s simulated: rope `{}`, goal of step {} `{}`, \
+         knot determinant {}: {}",
         report.chosen,
+        report.chosen_step,
         1.0 / report.slowdown,
         report.execution_sim_seconds,
         o.pattern,
+        report.step,
         o.goal,
         o.knot_determinant,
         if o.success { "SUCCESS" } else { "FAILURE" }

@@ -14,7 +14,7 @@ use serde::Serialize;
 
 use super::config::TransferConfig;
 use super::execute::is_refusal;
-use super::transfer::{NothingSeen, Report, TestScene, lay_out, see, transfer_seen};
+use super::transfer::{NothingSeen, Report, TestScene, Told, lay_out, see, transfer_seen};
 use super::viz::Viz;
 use crate::cli_error::chain_message;
 
@@ -73,14 +73,14 @@ pub fn tie(sim: &mut impl Simulator, seed: u64, how: &Tying) -> Result<Trial> {
     lay_out(sim, &TestScene::Generate { step: RopeStep::NoCrossing, seed })
         .with_context(|| format!("rope {seed}: laying it out"))?;
     let mut trial = Trial { seed, steps: Vec::new(), refused: None, lost: None, knotted: false };
-    let steps: Vec<Option<RopeStep>> = match how.protocol {
-        Protocol::Steps => RopeStep::ALL.map(Some).to_vec(),
-        Protocol::Actions(n) => vec![None; n],
+    let steps: Vec<Told> = match how.protocol {
+        Protocol::Steps => RopeStep::ALL.map(Told::Step).to_vec(),
+        Protocol::Actions(n) => vec![Told::Nothing; n],
     };
     let count = steps.len();
-    for (k, step) in (1..).zip(steps) {
-        let name = step.map_or_else(|| format!("transfer {k}"), |s| format!("step {}", s.number()));
-        let seen = match see(sim, step, how.model) {
+    for (k, told) in (1..).zip(steps) {
+        let name = told.goal().map_or_else(|| format!("transfer {k}"), |s| format!("step {}", s.number()));
+        let seen = match see(sim, told, how.model) {
             Ok(seen) => seen,
             // The rope laid out for the trial is seen; one a transfer moved may not be.
             Err(e) if k > 1 && e.is::<NothingSeen>() => {

@@ -10,6 +10,8 @@ use lfd_robot::IkParams;
 use lfd_robot::scene::rope::RopeStep;
 use serde::{Deserialize, Serialize};
 
+use crate::rpm_args::{MAX_ITERATIONS, MAX_TURNS};
+
 /// Everything `lfd transfer` can be told.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
@@ -170,7 +172,14 @@ impl TransferConfig {
         if let Some((k, b)) = s.beta.into_iter().enumerate().find(|(_, b)| !(b.is_finite() && *b >= 0.0)) {
             bail!("field `selection.beta`: entry {} (step {}) is {b}: a number ≥ 0 expected", k + 1, k + 1);
         }
-        let (positive, non_negative, fraction) = ("> 0", "≥ 0", "in (0, 1]");
+        let most_turns = MAX_TURNS as usize;
+        if let Some((k, t)) = s.turns.into_iter().enumerate().find(|(_, t)| !(1..=most_turns).contains(t)) {
+            bail!("field `selection.turns`: entry {} (step {}) is {t}: 1 to {most_turns} expected", k + 1, k + 1);
+        }
+        // Seconds as `lfd bench robot --sim-secs` takes them; a slower fraction of the
+        // joints' speed limits stretches a trajectory past any simulated time worth waiting.
+        let (positive, non_negative, fraction) = ("> 0", "≥ 0", "in [0.01, 1]");
+        let (seconds, some_seconds) = ("in (0, 3600]", "in [0, 3600]");
         for (field, value, ok, expected) in [
             ("warp.bend_init", w.bend_init, w.bend_init > 0.0, positive),
             ("warp.bend_final", w.bend_final, w.bend_final > 0.0, positive),
@@ -180,11 +189,11 @@ impl TransferConfig {
             (
                 "execution.max_speed_fraction",
                 e.max_speed_fraction,
-                e.max_speed_fraction > 0.0 && e.max_speed_fraction <= 1.0,
+                (0.01..=1.0).contains(&e.max_speed_fraction),
                 fraction,
             ),
-            ("execution.lead_in_secs", e.lead_in_secs, e.lead_in_secs > 0.0, positive),
-            ("execution.settle_secs", e.settle_secs, e.settle_secs >= 0.0, non_negative),
+            ("execution.lead_in_secs", e.lead_in_secs, e.lead_in_secs > 0.0 && e.lead_in_secs <= 3600.0, seconds),
+            ("execution.settle_secs", e.settle_secs, (0.0..=3600.0).contains(&e.settle_secs), some_seconds),
             ("execution.manipulation_height_m", e.manipulation_height_m, e.manipulation_height_m > 0.0, positive),
             ("execution.position_tolerance_m", e.position_tolerance_m, e.position_tolerance_m > 0.0, positive),
             ("execution.rotation_tolerance_rad", e.rotation_tolerance_rad, e.rotation_tolerance_rad > 0.0, positive),
@@ -193,14 +202,33 @@ impl TransferConfig {
                 bail!("field `{field}`: {value} is out of range: a number {expected} expected");
             }
         }
-        for (field, value) in [
-            ("selection.top_k", s.top_k),
-            ("selection.turns", s.turns.into_iter().min().unwrap_or(0)),
-            ("warp.iterations", w.iterations),
-            ("execution.candidates", e.candidates),
-        ] {
+        for (field, value) in [("selection.top_k", s.top_k), ("execution.candidates", e.candidates)] {
             if value == 0 {
                 bail!("field `{field}`: at least 1 expected");
+            }
+        }
+        let most_iterations = MAX_ITERATIONS as usize;
+        if !(1..=most_iterations).contains(&w.iterations) {
+            bail!("field `warp.iterations`: {}: 1 to {most_iterations} expected", w.iterations);
+        }
+        if w.bend_final > w.bend_init {
+            bail!(
+                "fields `warp.bend_init` and `warp.bend_final`: {} and {}: the bending anneals down, \
+                 bend_init ≥ bend_final expected",
+                w.bend_init,
+                w.bend_final
+            );
+        }
+        // The ranker scores with the weights' ratios to the bending weight.
+        for (field, weight) in
+            [("selection.appearance_weight", s.appearance_weight), ("selection.histogram_weight", s.histogram_weight)]
+        {
+            if !(weight / s.bending_weight).is_finite() {
+                bail!(
+                    "field `{field}`: {weight} is {} times `selection.bending_weight` ({}): a finite ratio expected",
+                    weight / s.bending_weight,
+                    s.bending_weight
+                );
             }
         }
         self.similarity()?;
@@ -262,7 +290,7 @@ mod tests {
             ("[selection]\nhistogram_weight = -1.0\n", "selection.histogram_weight`: -1 is out of range"),
             (
                 "[execution]\nmax_speed_fraction = 1.5\n",
-                "execution.max_speed_fraction`: 1.5 is out of range: a number in (0, 1]",
+                "execution.max_speed_fraction`: 1.5 is out of range: a number in [0.01, 1]",
             ),
             ("[selection]\ntop_k = 0\n", "selection.top_k"),
             ("[selection]\nturns = [2, 0, 1]\n", "selection.turns"),
@@ -270,6 +298,16 @@ mod tests {
             ("[selection]\nbeta = [10.0, -1.0, 5.0]\n", "selection.beta`: entry 2 (step 2) is -1: a number ≥ 0"),
             ("[selection]\nbeta = [10.0, nan, 5.0]\n", "selection.beta"),
             ("[warp]\niterations = 0\n", "warp.iterations"),
+            ("[warp]\niterations = 4611686018427387904\n", "warp.iterations`: 4611686018427387904: 1 to 10000"),
+            ("[selection]\nturns = [1, 1000000000, 1]\n", "selection.turns`: entry 2 (step 2) is 1000000000: 1 to 36"),
+            ("[execution]\nsettle_secs = 1e17\n", "execution.settle_secs`: 100000000000000000 is out of range"),
+            ("[execution]\nlead_in_secs = 4000.0\n", "execution.lead_in_secs"),
+            ("[execution]\nmax_speed_fraction = 1e-20\n", "execution.max_speed_fraction"),
+            ("[warp]\nbend_init = 0.001\nbend_final = 0.1\n", "bend_init ≥ bend_final expected"),
+            (
+                "[selection]\nbending_weight = 1e-10\nappearance_weight = 1e300\n",
+                "is inf times `selection.bending_weight` (0.0000000001)",
+            ),
             ("[warp]\nbend_final = -0.1\n", "warp.bend_final`: -0.1 is out of range: a number > 0 expected"),
         ] {
             std::fs::write(&path, text).unwrap();

@@ -100,12 +100,14 @@ pub fn origin(spec: &str) -> Result<(RopeStep, u64)> {
 /// What a transfer did.
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
-    /// The step performed.
+    /// The step whose goal the rope was judged against.
     pub step: u32,
     /// The ranking, best first.
     pub ranking: Vec<Ranked>,
     /// The chosen demo.
     pub chosen: String,
+    /// Its step (the scene's, unless the step was kept from selection or not known).
+    pub chosen_step: u32,
     /// Better-ranked demos whose warped trajectory could not be followed, and why.
     pub refused: Vec<String>,
     /// Seconds spent selecting: reading every candidate demo, registering and ranking.
@@ -122,12 +124,44 @@ pub struct Report {
     pub seconds: f64,
 }
 
+/// What a transfer knows of the step its scene starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Told {
+    /// The step, told to selection: its demos are the candidates, and the rope is judged
+    /// against its goal.
+    Step(RopeStep),
+    /// The step, kept from selection: the demos of every step are the candidates, and
+    /// the rope is judged against the step's goal.
+    Hidden(RopeStep),
+    /// Nothing: the demos of every step are the candidates, and the rope is judged
+    /// against the goal of the chosen demo's step.
+    Nothing,
+}
+
+impl Told {
+    /// The step whose demos are the candidates; `None`: every step's.
+    #[must_use]
+    pub fn candidates(self) -> Option<RopeStep> {
+        match self {
+            Told::Step(step) => Some(step),
+            Told::Hidden(_) | Told::Nothing => None,
+        }
+    }
+
+    /// The step whose goal the rope is judged against; `None`: the chosen demo's.
+    #[must_use]
+    pub fn goal(self) -> Option<RopeStep> {
+        match self {
+            Told::Step(step) | Told::Hidden(step) => Some(step),
+            Told::Nothing => None,
+        }
+    }
+}
+
 /// A test scene laid out in the simulator and labelled.
 pub struct Seen {
-    /// The step the scene starts, when known: the demos of that step are its candidates.
-    /// Otherwise the demos of every step are, and the rope is judged against the goal of
-    /// the step of the demo performed.
-    pub step: Option<RopeStep>,
+    /// What is known of the step the scene starts.
+    pub told: Told,
     /// The camera's cloud with class probabilities.
     pub labelled: Labelled,
 }
@@ -181,13 +215,24 @@ pub fn home_and_judge(
     judge(sim, step, viz)
 }
 
-/// Rebuilds the world with the test scene and labels what the camera sees of it.
+/// How a transfer selects its demo.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Selecting {
+    /// Register and rank without the appearance prior.
+    pub no_prior: bool,
+    /// Keep the scene's step from selection ([`Told::Hidden`]): the demos of every step
+    /// are the candidates; the rope is still judged against the scene's step's goal.
+    pub any_step: bool,
+}
+
+/// Rebuilds the world with the test scene and labels what the camera sees of it, its
+/// step told to selection unless `any_step`.
 ///
 /// # Errors
 /// As [`lay_out`] and [`see`].
-pub fn prepare(sim: &mut impl Simulator, scene: &TestScene, model: &PatchNet) -> Result<Seen> {
+pub fn prepare(sim: &mut impl Simulator, scene: &TestScene, any_step: bool, model: &PatchNet) -> Result<Seen> {
     let step = lay_out(sim, scene)?;
-    see(sim, Some(step), model)
+    see(sim, if any_step { Told::Hidden(step) } else { Told::Step(step) }, model)
 }
 
 /// Rebuilds the world with the test scene: the rope generated, or laid along its centre
@@ -224,19 +269,19 @@ impl std::fmt::Display for NothingSeen {
 
 impl std::error::Error for NothingSeen {}
 
-/// What the camera sees of the world now, labelled, as the test scene of `step` (when
-/// known).
+/// What the camera sees of the world now, labelled, as a test scene of which `told` is
+/// known.
 ///
 /// # Errors
 /// [`NothingSeen`] when too little lies on the table's top to register, and simulator
 /// or model errors.
-pub fn see(sim: &mut impl Simulator, step: Option<RopeStep>, model: &PatchNet) -> Result<Seen> {
+pub fn see(sim: &mut impl Simulator, told: Told, model: &PatchNet) -> Result<Seen> {
     let frame = sim.capture()?;
     let labelled = label_frame(&frame, &Table::default(), model)?;
     if labelled.points.len() < MIN_POINTS {
         return Err(NothingSeen(labelled.points.len()).into());
     }
-    Ok(Seen { step, labelled })
+    Ok(Seen { told, labelled })
 }
 
 /// Reads the demos of the scene's step (of every step when it is not known) from
@@ -252,7 +297,7 @@ pub fn rank(
     no_prior: bool,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<Selection> {
-    let step = seen.step.map(|s| s.number().to_string());
+    let step = seen.told.candidates().map(|s| s.number().to_string());
     let demos = candidates(library, ROPE_TASK, step.as_deref())?;
     let of = step.map_or_else(|| "every step".to_owned(), |s| format!("step {s}"));
     progress(Progress::Stage(format!("registering {} demos of {of}", demos.len())));
@@ -327,12 +372,12 @@ pub fn transfer(
     library: &Library,
     model: &PatchNet,
     config: &TransferConfig,
-    no_prior: bool,
+    selecting: Selecting,
     viz: &Viz,
 ) -> Result<Report> {
     let start = Instant::now();
-    let seen = prepare(sim, scene, model)?;
-    let mut report = transfer_seen(sim, &seen, library, config, no_prior, viz)?;
+    let seen = prepare(sim, scene, selecting.any_step, model)?;
+    let mut report = transfer_seen(sim, &seen, library, config, selecting.no_prior, viz)?;
     report.seconds = start.elapsed().as_secs_f64();
     Ok(report)
 }
@@ -374,15 +419,14 @@ pub fn transfer_seen_from(
     let t0 = sim.time_secs();
     let mut watched = Observed::new(sim, WORLD_HZ, viz.world());
     let events = play(&mut watched, &chosen.planned.trajectories, config.execution.settle_secs)?;
-    let step = match seen.step {
-        Some(step) => step,
-        None => RopeStep::parse(&chosen.demo().info.step)?,
-    };
+    let chosen_step = RopeStep::parse(&chosen.demo().info.step)?;
+    let step = seen.told.goal().unwrap_or(chosen_step);
     let outcome = home_and_judge(&mut watched, &chosen.planned.trajectories, step, viz)?;
     drop(watched);
     Ok(Report {
         step: step.number(),
         chosen: chosen.demo().info.id.clone(),
+        chosen_step: chosen_step.number(),
         refused: chosen.refused,
         ranking: chosen.selection.ranking,
         selection_seconds: chosen.selection_seconds,
@@ -453,11 +497,11 @@ mod tests {
         let mut sim = PyBullet::new(Pr2::builtin().unwrap(), WorldConfig::default()).unwrap();
         let model = PatchNet::load(Path::new(ROPE_MODEL)).unwrap();
         sim.reset().unwrap();
-        let e = see(&mut sim, None, &model).err().expect("nothing to see");
+        let e = see(&mut sim, Told::Nothing, &model).err().expect("nothing to see");
         assert_eq!(e.downcast_ref::<NothingSeen>(), Some(&NothingSeen(0)), "{e:#}");
         // With the rope laid out, the camera sees it.
         lay_out(&mut sim, &TestScene::Generate { step: RopeStep::Loop, seed: 1 }).unwrap();
-        let seen = see(&mut sim, None, &model).unwrap();
+        let seen = see(&mut sim, Told::Nothing, &model).unwrap();
         assert!(seen.labelled.points.len() > 20, "{} points", seen.labelled.points.len());
     }
 }

@@ -36,7 +36,7 @@ use crate::pipeline::perceive::{demo_scene, label_frame};
 use crate::pipeline::recorder::{Recorder, SAMPLE_HZ, arm_specs};
 use crate::pipeline::select::Progress;
 use crate::pipeline::synthesize::ROPE_TASK;
-use crate::pipeline::transfer::{TestScene, choose, home_and_judge, lay_out, see};
+use crate::pipeline::transfer::{TestScene, Told, choose, home_and_judge, lay_out, see};
 use crate::pipeline::viz::{Viz, WORLD_HZ, WorldLog};
 
 /// Simulator ticks per wall-clock second.
@@ -506,7 +506,7 @@ impl<S: Simulator> Worker<S> {
             scene.describe()
         ))));
         self.show(scene)?;
-        let seen = see(&mut self.sim, Some(scene.step()), &self.setup.model)?;
+        let seen = see(&mut self.sim, Told::Step(scene.step()), &self.setup.model)?;
         self.setup.viz.scene(&seen.labelled);
         let updates = self.updates.clone();
         let chosen = choose(&self.sim, &seen, &self.setup.library, &self.setup.config, no_prior, &|p| {
