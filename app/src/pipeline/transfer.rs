@@ -284,7 +284,7 @@ pub fn see(sim: &mut impl Simulator, told: Told, model: &PatchNet) -> Result<See
     Ok(Seen { told, labelled })
 }
 
-/// Reads the demos of the scene's step (of every step when it is not known) from
+/// Reads the demos of the scene's step (of every step when it is not told) from
 /// `library` and ranks them for the scene.
 /// `progress` hears of each stage and of each demo's fit as it ends.
 ///
