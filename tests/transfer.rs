@@ -437,22 +437,30 @@ fn the_knot_benchmark_in_two_jobs_reports_what_one_does() {
     assert_eq!((&report["step"], &report["outcome"]["goal"]), (&Value::from(2), &Value::from("OUUO")), "{report}");
     let chosen = report["chosen"].as_str().expect("the demo chosen");
     assert!(chosen.starts_with(&format!("rope-step{}-", report["chosen_step"])), "{report}");
-    let bench = |any_step: bool| {
-        let args = ["bench", "transfer", "--library", lib, "--step", "2", "--scenes", "1", "--prior", "with"];
-        let flags: &[&str] = if any_step { &["--any-step", "--json"] } else { &["--json"] };
-        let o = lfd(&[&args[..], flags].concat());
+    // With `--ranks 3` each scene's best three demos are performed: told the step, its
+    // one demo; kept from it, a demo of each step, also in jobs of their own.
+    let bench = |scenes: &str, flags: &[&str]| {
+        let args = ["bench", "transfer", "--library", lib, "--step", "2", "--prior", "with", "--ranks", "3"];
+        let o = lfd(&[&args[..], &["--scenes", scenes, "--json"], flags].concat());
         assert!(o.status.success(), "{}", text(&o));
         serde_json::from_slice::<Value>(&o.stdout).expect("one JSON object")
     };
-    for any_step in [true, false] {
-        let bench = bench(any_step);
+    for (scenes, flags, any_step) in [("1", &[][..], false), ("2", &["--any-step", "--jobs", "2"][..], true)] {
+        let bench = bench(scenes, flags);
         assert_eq!(bench["any_step"], any_step, "{bench}");
-        let (row, transfer) = (&bench["rows"][0], &bench["rows"][0]["transfers"][0]);
-        let chosen = transfer["chosen"].as_str().expect("the demo chosen");
-        assert!(chosen.starts_with(&format!("rope-step{}-", transfer["chosen_step"])), "{bench}");
-        assert_eq!(row["own_step"], u64::from(transfer["chosen_step"] == 2), "{bench}");
+        let row = &bench["rows"][0];
+        let transfers = row["transfers"].as_array().expect("the scenes' transfers");
+        assert_eq!(transfers.len().to_string(), scenes, "{bench}");
+        for t in transfers {
+            let chosen = t["chosen"].as_str().expect("the demo chosen");
+            assert!(chosen.starts_with(&format!("rope-step{}-", t["chosen_step"])), "{bench}");
+            let performed = t["ranks"].as_array().map(Vec::len);
+            assert_eq!(performed, Some(if any_step { 3 } else { 1 }), "the candidates: {bench}");
+        }
+        let own = transfers.iter().filter(|t| t["chosen_step"] == 2).count();
+        assert_eq!(row["own_step"], own, "{bench}");
         if !any_step {
-            assert_eq!(transfer["chosen_step"], 2, "told the step, only its demos are candidates: {bench}");
+            assert_eq!(own, 1, "told the step, only its demos are candidates: {bench}");
         }
     }
     assert_eq!(snapshot(&library), before, "a transfer changed the library");

@@ -94,8 +94,9 @@ pub struct EventOutcome {
 /// simulation runs `settle_secs` more. Returns the events and what each close grasped.
 ///
 /// # Errors
-/// [`RobotError::TrajectoryWaypoint`] when a waypoint leaves the arm's limits (before
-/// anything moves), or a simulator error.
+/// [`RobotError::TrajectoryWaypoint`] when a waypoint leaves the arm's limits and
+/// [`RobotError::PlaybackLength`] for a playback of no finite length or longer than
+/// [`MAX_PLAYBACK_SECS`] (both before anything moves), or a simulator error.
 pub fn play(
     sim: &mut impl Simulator,
     trajectories: &[JointTrajectory],
@@ -130,7 +131,9 @@ impl Player {
     ///
     /// # Errors
     /// [`RobotError::TrajectoryWaypoint`] naming the arm, the waypoint and its time when
-    /// a waypoint leaves the arm's limits.
+    /// a waypoint leaves the arm's limits; [`RobotError::PlaybackLength`] when the
+    /// trajectories and the settling (which may not be negative) last no finite time or
+    /// longer than [`MAX_PLAYBACK_SECS`].
     pub fn new(sim: &impl Simulator, trajectories: Vec<JointTrajectory>, settle_secs: f64) -> Result<Self, RobotError> {
         for t in &trajectories {
             let chain = sim.pr2().arm(t.arm);

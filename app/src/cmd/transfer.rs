@@ -32,8 +32,8 @@ pub struct Args {
     /// Register and rank without the appearance prior.
     #[arg(long)]
     pub no_prior: bool,
-    /// Select among the demos of every step, as when the scene's step is not known; the
-    /// rope is then judged against the goal of the chosen demo's step.
+    /// Keep the scene's step from selection: the demos of every step are candidates,
+    /// and the rope is still judged against the scene's step's goal.
     #[arg(long)]
     pub any_step: bool,
     /// Selection, warp and execution settings (TOML; see docs/transfer.toml).

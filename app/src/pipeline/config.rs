@@ -44,7 +44,8 @@ pub struct SelectionConfig {
     /// Candidates registered exactly after the screening pass.
     pub top_k: usize,
     /// Starting rotations about the vertical axis tried per registration, for steps 1,
-    /// 2 and 3: 1 anneals from the identity only, 2 also from the half turn.
+    /// 2 and 3: 1 anneals from the identity only, 2 also from the half turn (at most
+    /// [`MAX_TURNS`]).
     pub turns: [usize; 3],
 }
 
@@ -72,7 +73,7 @@ impl Default for SelectionConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct WarpConfig {
-    /// Annealing iterations.
+    /// Annealing iterations, 1 to [`MAX_ITERATIONS`].
     pub iterations: usize,
     /// Bending coefficient at the first iteration, log-spaced down to...
     pub bend_init: f64,
@@ -104,12 +105,14 @@ impl WarpConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ExecutionConfig {
-    /// Largest joint speed as a fraction of its limit; a warped trajectory that would be
-    /// faster is slowed down uniformly.
+    /// Largest joint speed as a fraction of its limit, 0.01 to 1; a warped trajectory
+    /// that would be faster is slowed down uniformly.
     pub max_speed_fraction: f64,
-    /// Seconds to move from the robot's current joints to the trajectory's start.
+    /// Seconds to move from the robot's current joints to the trajectory's start, at
+    /// most 3600.
     pub lead_in_secs: f64,
-    /// Seconds the world runs after the trajectory before the outcome is judged.
+    /// Seconds the world runs after the trajectory before the outcome is judged, 0 to
+    /// 3600.
     pub settle_secs: f64,
     /// A demo's manipulation is its stretch with the tool within this height above the
     /// table, metres; it is warped and followed. The arm reaches its first pose in one
@@ -211,14 +214,6 @@ impl TransferConfig {
         if !(1..=most_iterations).contains(&w.iterations) {
             bail!("field `warp.iterations`: {}: 1 to {most_iterations} expected", w.iterations);
         }
-        if w.bend_final > w.bend_init {
-            bail!(
-                "fields `warp.bend_init` and `warp.bend_final`: {} and {}: the bending anneals down, \
-                 bend_init ≥ bend_final expected",
-                w.bend_init,
-                w.bend_final
-            );
-        }
         // The ranker scores with the weights' ratios to the bending weight.
         for (field, weight) in
             [("selection.appearance_weight", s.appearance_weight), ("selection.histogram_weight", s.histogram_weight)]
@@ -303,7 +298,6 @@ mod tests {
             ("[execution]\nsettle_secs = 1e17\n", "execution.settle_secs`: 100000000000000000 is out of range"),
             ("[execution]\nlead_in_secs = 4000.0\n", "execution.lead_in_secs"),
             ("[execution]\nmax_speed_fraction = 1e-20\n", "execution.max_speed_fraction"),
-            ("[warp]\nbend_init = 0.001\nbend_final = 0.1\n", "bend_init ≥ bend_final expected"),
             (
                 "[selection]\nbending_weight = 1e-10\nappearance_weight = 1e300\n",
                 "is inf times `selection.bending_weight` (0.0000000001)",

@@ -382,8 +382,8 @@ pub fn transfer(
     Ok(report)
 }
 
-/// Performs one transfer in `sim` onto the world as `seen` (the step it starts, when
-/// known, and the labelled cloud): selection, planning, execution, and the judged
+/// Performs one transfer in `sim` onto the world as `seen` (what is known of the step it
+/// starts, and the labelled cloud): selection, planning, execution, and the judged
 /// outcome.
 ///
 /// # Errors
@@ -491,6 +491,14 @@ mod tests {
 
     use super::*;
     use crate::cmd::synthesize::ROPE_MODEL;
+
+    #[test]
+    fn a_step_kept_from_selection_still_sets_the_goal() {
+        let step = RopeStep::Loop;
+        assert_eq!((Told::Step(step).candidates(), Told::Step(step).goal()), (Some(step), Some(step)));
+        assert_eq!((Told::Hidden(step).candidates(), Told::Hidden(step).goal()), (None, Some(step)));
+        assert_eq!((Told::Nothing.candidates(), Told::Nothing.goal()), (None, None));
+    }
 
     #[test]
     fn a_table_with_nothing_on_it_is_reported_as_nothing_seen() {
