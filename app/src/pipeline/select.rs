@@ -2,6 +2,7 @@
 //! to the test scene with TPS-RPM and the appearance prior, and ranked by the configured
 //! combination of bending cost and appearance mismatch (paper section VI).
 
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
@@ -193,20 +194,25 @@ pub fn select(
         }
         steps.push(step);
     }
-    let mut clouds: Vec<Option<Cloud>> =
-        demos.iter().map(|c| demo_cloud(&c.demo, &c.path).map(Some)).collect::<Result<_>>()?;
-    let scene_cloud = scene_cloud(scene)?;
+    let clouds = demos.iter().map(|c| demo_cloud(&c.demo, &c.path)).collect::<Result<Vec<_>>>()?;
     // One ranking per step, each with that step's settings (paper eq. 7's beta, the
     // starting turns), merged by score: the exactly registered demos first, as in each.
-    let mut groups = Vec::new();
+    // Sorted by step (each step's in the library's order), a step's demos are one run.
+    let mut by_step: Vec<(RopeStep, CandidateDemo, Cloud)> =
+        steps.into_iter().zip(demos).zip(clouds).map(|((s, d), c)| (s, d, c)).collect();
+    by_step.sort_by_key(|(step, ..)| step.number());
+    let mut groups: Vec<(RankParams, Range<usize>)> = Vec::new();
+    let mut start = 0;
     for step in RopeStep::ALL {
-        let members: Vec<usize> = (0..demos.len()).filter(|&i| steps[i] == step).collect();
-        if !members.is_empty() {
-            let sources: Vec<Cloud> = members.iter().filter_map(|&i| clouds[i].take()).collect();
-            groups.push((config.rank_params(step, no_prior)?, members, sources));
+        let end = start + by_step[start..].iter().take_while(|(s, ..)| *s == step).count();
+        if end > start {
+            groups.push((config.rank_params(step, no_prior)?, start..end));
         }
+        start = end;
     }
-    let exact_of = |(p, members, _): &(RankParams, Vec<usize>, Vec<Cloud>)| exact_count(members.len(), p);
+    let (demos, clouds): (Vec<CandidateDemo>, Vec<Cloud>) = by_step.into_iter().map(|(_, d, c)| (d, c)).unzip();
+    let scene_cloud = scene_cloud(scene)?;
+    let exact_of = |(p, run): &(RankParams, Range<usize>)| exact_count(run.len(), p);
     let exact = groups.iter().map(exact_of).sum();
     let screened = groups.iter().filter(|g| exact_of(g) < g.1.len()).map(|g| g.1.len()).sum();
     progress(Progress::Ranking { screened, exact });
@@ -224,14 +230,15 @@ pub fn select(
     };
     let mut entries = Vec::with_capacity(demos.len());
     let mut bests = Vec::with_capacity(groups.len());
-    for (g, (p, members, sources)) in groups.iter().enumerate() {
+    for (g, (p, run)) in groups.iter().enumerate() {
         let target = Candidate::new(scene_cloud.clone(), p)?;
+        let sources = &clouds[run.clone()];
         let ranking =
-            rank_clouds_observed(&target, sources, p, &|e| progress(Progress::Scored(ranked(members[e.source], e))))
+            rank_clouds_observed(&target, sources, p, &|e| progress(Progress::Scored(ranked(run.start + e.source, e))))
                 .map_err(|e| match e {
                     // The index is among this step's demos: name the demo.
                     RegistrationError::InSource { index, error } => {
-                        let c = &demos[members[index]];
+                        let c = &demos[run.start + index];
                         anyhow!("{}: demo `{}`: {error}", c.path.display(), c.demo.info.id)
                     }
                     other => other.into(),
@@ -244,14 +251,13 @@ pub fn select(
     let Some(&(first, _)) = entries.first() else { bail!("no demos to rank") };
     let best = bests.swap_remove(first);
     // Each entry's index among all the demos.
-    let order: Vec<usize> = entries.iter().map(|(g, e)| groups[*g].1[e.source]).collect();
+    let order: Vec<usize> = entries.iter().map(|(g, e)| groups[*g].1.start + e.source).collect();
     let ranking = entries.iter().zip(&order).map(|((_, e), &i)| ranked(i, e)).collect();
     let params = entries.iter().map(|(g, _)| groups[*g].0.exact.clone()).collect();
     let mut demos: Vec<Option<Demo>> = demos.into_iter().map(|c| Some(c.demo)).collect();
-    let mut sources: Vec<Vec<Option<Cloud>>> =
-        groups.into_iter().map(|(_, _, sources)| sources.into_iter().map(Some).collect()).collect();
-    let clouds = entries.iter().filter_map(|(g, e)| sources[*g][e.source].take()).collect();
+    let mut clouds: Vec<Option<Cloud>> = clouds.into_iter().map(Some).collect();
     let demos = order.iter().filter_map(|&i| demos[i].take()).collect();
+    let clouds = order.iter().filter_map(|&i| clouds[i].take()).collect();
     Ok(Selection { ranking, demos, best, clouds, target: scene_cloud, params })
 }
 
