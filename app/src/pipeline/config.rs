@@ -26,7 +26,9 @@ pub struct TransferConfig {
 
 /// Demo selection: each candidate's score is
 /// `bending_weight * (bending(f) + bending(g)) + appearance_weight * appearance +
-/// histogram_weight * histogram`, lowest first (paper section VI).
+/// histogram_weight * histogram`, lowest first (paper section VI), with
+/// `histogram_weight_across_steps` in place of `histogram_weight` when the candidates
+/// are of several steps.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SelectionConfig {
@@ -36,6 +38,9 @@ pub struct SelectionConfig {
     pub appearance_weight: f64,
     /// Weight of the chi-squared distance of the demo's and the scene's label histograms.
     pub histogram_weight: f64,
+    /// The same weight when demos of several steps are ranked together (the scene's
+    /// step kept from selection): the histograms tell the steps apart.
+    pub histogram_weight_across_steps: f64,
     /// Label similarity of the prior: `histogram` (the paper's), `kl` or `none`.
     pub prior: String,
     /// Weight `beta` of the prior in the correspondences (paper eq. 7), for steps 1, 2
@@ -56,6 +61,10 @@ impl Default for SelectionConfig {
             bending_weight: 1.0,
             appearance_weight: rpm.appearance_weight,
             histogram_weight: rpm.histogram_weight,
+            // Across steps, with the prior at weight 0, a step-2 scene drew a step-1 or
+            // step-3 demo on 19 of 50 scenes (30/50 right, against 43/50 without the
+            // prior); at 100 on 2 (44/50).
+            histogram_weight_across_steps: 100.0,
             prior: "histogram".into(),
             // At 10, step 3's transfers came out right less often than without the prior
             // (127 against 138 of 250 test scenes); at 5 as often (137).
@@ -190,6 +199,12 @@ impl TransferConfig {
             ("selection.appearance_weight", s.appearance_weight, s.appearance_weight >= 0.0, non_negative),
             ("selection.histogram_weight", s.histogram_weight, s.histogram_weight >= 0.0, non_negative),
             (
+                "selection.histogram_weight_across_steps",
+                s.histogram_weight_across_steps,
+                s.histogram_weight_across_steps >= 0.0,
+                non_negative,
+            ),
+            (
                 "execution.max_speed_fraction",
                 e.max_speed_fraction,
                 (0.01..=1.0).contains(&e.max_speed_fraction),
@@ -215,9 +230,11 @@ impl TransferConfig {
             bail!("field `warp.iterations`: {}: 1 to {most_iterations} expected", w.iterations);
         }
         // The ranker scores with the weights' ratios to the bending weight.
-        for (field, weight) in
-            [("selection.appearance_weight", s.appearance_weight), ("selection.histogram_weight", s.histogram_weight)]
-        {
+        for (field, weight) in [
+            ("selection.appearance_weight", s.appearance_weight),
+            ("selection.histogram_weight", s.histogram_weight),
+            ("selection.histogram_weight_across_steps", s.histogram_weight_across_steps),
+        ] {
             if !(weight / s.bending_weight).is_finite() {
                 bail!(
                     "field `{field}`: {weight} is {} times `selection.bending_weight` ({}): a finite ratio expected",
@@ -243,21 +260,23 @@ impl TransferConfig {
         }
     }
 
-    /// The ranking parameters of scenes of `step`; `no_prior` turns the appearance prior
-    /// and score off.
+    /// The ranking parameters of the demos of `step`; `no_prior` turns the appearance
+    /// prior and score off, `across_steps` says that demos of other steps are ranked with
+    /// them.
     ///
     /// # Errors
     /// As [`TransferConfig::similarity`].
-    pub fn rank_params(&self, step: RopeStep, no_prior: bool) -> Result<RankParams> {
+    pub fn rank_params(&self, step: RopeStep, no_prior: bool, across_steps: bool) -> Result<RankParams> {
         let s = &self.selection;
         let prior = if no_prior { None } else { self.similarity()? };
+        let histogram_weight = if across_steps { s.histogram_weight_across_steps } else { s.histogram_weight };
         let exact = RpmParams {
             prior,
             beta: s.beta[step as usize],
             // The ranker orders by bending + weights * appearance terms; the ratios keep the
             // order of the configured combination.
             appearance_weight: if prior.is_some() { s.appearance_weight / s.bending_weight } else { 0.0 },
-            histogram_weight: if prior.is_some() { s.histogram_weight / s.bending_weight } else { 0.0 },
+            histogram_weight: if prior.is_some() { histogram_weight / s.bending_weight } else { 0.0 },
             turns: s.turns[step as usize],
             ..RpmParams::default()
         };
@@ -283,6 +302,10 @@ mod tests {
             ("[selection]\nbending_wieght = 2.0\n", "bending_wieght"),
             ("[selection]\nprior = \"cosine\"\n", "selection.prior"),
             ("[selection]\nhistogram_weight = -1.0\n", "selection.histogram_weight`: -1 is out of range"),
+            (
+                "[selection]\nhistogram_weight_across_steps = inf\n",
+                "selection.histogram_weight_across_steps`: inf is out of range",
+            ),
             (
                 "[execution]\nmax_speed_fraction = 1.5\n",
                 "execution.max_speed_fraction`: 1.5 is out of range: a number in [0.01, 1]",
@@ -316,12 +339,18 @@ mod tests {
         config.selection.bending_weight = 2.0;
         config.selection.appearance_weight = 0.5;
         config.selection.histogram_weight = 3.0;
-        let on = config.rank_params(RopeStep::Loop, false).unwrap();
+        config.selection.histogram_weight_across_steps = 50.0;
+        let on = config.rank_params(RopeStep::Loop, false, false).unwrap();
         assert_eq!(on.exact.prior, Some(Similarity::HistogramIntersection));
         assert!((on.exact.appearance_weight - 0.25).abs() < 1e-12);
         assert!((on.exact.histogram_weight - 1.5).abs() < 1e-12);
-        let off = config.rank_params(RopeStep::Loop, true).unwrap();
-        assert_eq!((off.exact.prior, off.exact.appearance_weight, off.exact.histogram_weight), (None, 0.0, 0.0));
+        let across = config.rank_params(RopeStep::Loop, false, true).unwrap();
+        assert!((across.exact.histogram_weight - 25.0).abs() < 1e-12);
+        assert!((across.exact.appearance_weight - 0.25).abs() < 1e-12);
+        for across_steps in [false, true] {
+            let off = config.rank_params(RopeStep::Loop, true, across_steps).unwrap();
+            assert_eq!((off.exact.prior, off.exact.appearance_weight, off.exact.histogram_weight), (None, 0.0, 0.0));
+        }
     }
 
     #[test]
@@ -331,14 +360,14 @@ mod tests {
         config.selection.beta = [1.0, 2.0, 3.0];
         let params: Vec<(usize, f64)> = RopeStep::ALL
             .iter()
-            .map(|&step| config.rank_params(step, false).unwrap().exact)
+            .map(|&step| config.rank_params(step, false, false).unwrap().exact)
             .map(|exact| (exact.turns, exact.beta))
             .collect();
         assert_eq!(params, [(3, 1.0), (1, 2.0), (4, 3.0)]);
         let defaults = TransferConfig::default();
         let (first, last) = (
-            defaults.rank_params(RopeStep::NoCrossing, true).unwrap().exact,
-            defaults.rank_params(RopeStep::ReadyToPull, true).unwrap().exact,
+            defaults.rank_params(RopeStep::NoCrossing, true, false).unwrap().exact,
+            defaults.rank_params(RopeStep::ReadyToPull, true, false).unwrap().exact,
         );
         assert_eq!((first.turns, last.turns), (2, 1));
         assert!((first.beta - 10.0).abs() < 1e-12 && (last.beta - 5.0).abs() < 1e-12, "{} {}", first.beta, last.beta);

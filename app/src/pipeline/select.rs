@@ -201,15 +201,20 @@ pub fn select(
     let mut by_step: Vec<(RopeStep, CandidateDemo, Cloud)> =
         steps.into_iter().zip(demos).zip(clouds).map(|((s, d), c)| (s, d, c)).collect();
     by_step.sort_by_key(|(step, ..)| step.number());
-    let mut groups: Vec<(RankParams, Range<usize>)> = Vec::new();
+    let mut runs: Vec<(RopeStep, Range<usize>)> = Vec::new();
     let mut start = 0;
     for step in RopeStep::ALL {
         let end = start + by_step[start..].iter().take_while(|(s, ..)| *s == step).count();
         if end > start {
-            groups.push((config.rank_params(step, no_prior)?, start..end));
+            runs.push((step, start..end));
         }
         start = end;
     }
+    let across_steps = runs.len() > 1;
+    let groups: Vec<(RankParams, Range<usize>)> = runs
+        .into_iter()
+        .map(|(step, run)| Ok((config.rank_params(step, no_prior, across_steps)?, run)))
+        .collect::<Result<_>>()?;
     let (demos, clouds): (Vec<CandidateDemo>, Vec<Cloud>) = by_step.into_iter().map(|(_, d, c)| (d, c)).unzip();
     let scene_cloud = scene_cloud(scene)?;
     let exact_of = |(p, run): &(RankParams, Range<usize>)| exact_count(run.len(), p);
@@ -335,7 +340,7 @@ mod tests {
         for (k, (ranked, demo)) in selection.ranking.iter().zip(&selection.demos).enumerate() {
             assert_eq!(ranked.id, demo.info.id);
             let step = RopeStep::parse(&demo.info.step).unwrap();
-            assert_eq!(selection.params[k], config.rank_params(step, true).unwrap().exact, "{}", ranked.id);
+            assert_eq!(selection.params[k], config.rank_params(step, true, true).unwrap().exact, "{}", ranked.id);
         }
         // Each exact cost is its demo's registration with its own step's settings, and
         // the best demo's registration is kept.
@@ -350,6 +355,40 @@ mod tests {
         // A demo of no rope step is refused by name.
         let e = select(&scene(0.08), vec![demo("x", "4", 0.0)], &config, true, &|_| {}).unwrap_err();
         assert!(format!("{e:#}").contains("x.mcap: demo `x`: field `step`"), "{e:#}");
+    }
+
+    /// A demo of `step` as [`demo`], every point labelled with the two-class
+    /// distribution `label`.
+    fn labelled_demo(id: &str, step: &str, bend: f64, label: [f32; 2]) -> CandidateDemo {
+        let mut c = demo(id, step, bend);
+        let n = c.demo.scene.cloud.points.len();
+        c.demo.scene.cloud.probabilities = Some((2, label.repeat(n)));
+        c
+    }
+
+    #[test]
+    fn the_label_histograms_weigh_by_their_across_steps_weight_when_the_demos_are_of_several_steps() {
+        let mut config = TransferConfig::default();
+        // The histograms alone carry the labels: no prior in the correspondences, no
+        // mismatch term.
+        config.selection.beta = [0.0; 3];
+        config.selection.appearance_weight = 0.0;
+        let scene =
+            Labelled { classes: vec!["a".into(), "b".into()], probabilities: [1.0, 0.0].repeat(60), ..scene(0.08) };
+        let (like, unlike) = ([1.0, 0.0], [0.0, 1.0]);
+        let chosen = |config: &TransferConfig, demos| {
+            select(&scene, demos, config, false, &|_| {}).unwrap().ranking[0].id.clone()
+        };
+        // Within a step the histograms weigh 0: the demo of the scene's shape wins though
+        // its labels are all unlike the scene's.
+        let one_step = || vec![labelled_demo("shape", "2", 0.08, unlike), labelled_demo("labels", "2", 0.0, like)];
+        assert_eq!(chosen(&config, one_step()), "shape");
+        // Demos of two steps: the histograms weigh 100 and the like-labelled demo wins.
+        let two_steps = || vec![labelled_demo("shape", "1", 0.08, unlike), labelled_demo("labels", "2", 0.0, like)];
+        assert_eq!(chosen(&config, two_steps()), "labels");
+        // Weighed 0 across steps as well, the shape wins again.
+        config.selection.histogram_weight_across_steps = 0.0;
+        assert_eq!(chosen(&config, two_steps()), "shape");
     }
 
     #[test]
