@@ -201,20 +201,16 @@ pub fn select(
     let mut by_step: Vec<(RopeStep, CandidateDemo, Cloud)> =
         steps.into_iter().zip(demos).zip(clouds).map(|((s, d), c)| (s, d, c)).collect();
     by_step.sort_by_key(|(step, ..)| step.number());
-    let mut runs: Vec<(RopeStep, Range<usize>)> = Vec::new();
+    let across_steps = by_step.first().map(|(s, ..)| *s) != by_step.last().map(|(s, ..)| *s);
+    let mut groups: Vec<(RankParams, Range<usize>)> = Vec::new();
     let mut start = 0;
     for step in RopeStep::ALL {
         let end = start + by_step[start..].iter().take_while(|(s, ..)| *s == step).count();
         if end > start {
-            runs.push((step, start..end));
+            groups.push((config.rank_params(step, no_prior, across_steps)?, start..end));
         }
         start = end;
     }
-    let across_steps = runs.len() > 1;
-    let groups: Vec<(RankParams, Range<usize>)> = runs
-        .into_iter()
-        .map(|(step, run)| Ok((config.rank_params(step, no_prior, across_steps)?, run)))
-        .collect::<Result<_>>()?;
     let (demos, clouds): (Vec<CandidateDemo>, Vec<Cloud>) = by_step.into_iter().map(|(_, d, c)| (d, c)).unzip();
     let scene_cloud = scene_cloud(scene)?;
     let exact_of = |(p, run): &(RankParams, Range<usize>)| exact_count(run.len(), p);
